@@ -1,0 +1,91 @@
+# EPD-DEM plugin for LAMMPS: builds epdplugin.so (load with `plugin load` or LAMMPS_PLUGIN_PATH)
+# and the unit tests of the host-independent physics core.
+#
+# Point it at LAMMPS headers in one of three ways:
+#   -DLAMMPS_HEADERS=<dir with pointers.h>   e.g. the PyPI wheel's site-packages/lammps/include/lammps
+#   -DLAMMPS_SOURCE_DIR=<lammps>/src         a LAMMPS source tree (22Jul2025 or newer)
+#   -DLAMMPS_ROOT=<install prefix>           a `make install`ed LAMMPS (<prefix>/include/lammps)
+# and at mpi.h either with -DMPI_HEADERS=<dir> or through find_package(MPI) (the MPI that LAMMPS
+# was built with). The plugin links neither liblammps nor libmpi: the host binary provides both.
+cmake_minimum_required(VERSION 3.16)
+project(epdplugin VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+set(LAMMPS_HEADERS "" CACHE PATH "Directory holding the LAMMPS headers (pointers.h, pair.h, ...)")
+set(LAMMPS_SOURCE_DIR "" CACHE PATH "LAMMPS source tree (its src/ folder or the tree root)")
+set(LAMMPS_ROOT "" CACHE PATH "Install prefix of a LAMMPS with headers in include/lammps")
+set(MPI_HEADERS "" CACHE PATH "Directory holding the mpi.h of the MPI library LAMMPS uses")
+set(LAMMPS_SIZES "SMALLBIG" CACHE STRING "LAMMPS integer sizes: SMALLBIG, BIGBIG or SMALLSMALL")
+set_property(CACHE LAMMPS_SIZES PROPERTY STRINGS SMALLBIG BIGBIG SMALLSMALL)
+option(EPD_BUILD_PLUGIN "Build the LAMMPS plugin (off: only the physics core tests)" ON)
+
+# --- host-independent physics core --------------------------------------------------------------
+add_library(epd_core INTERFACE)
+target_include_directories(epd_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/core)
+
+enable_testing()
+add_executable(epd_core_tests src-plugin/core/tests/test_epd_core.cpp)
+target_link_libraries(epd_core_tests PRIVATE epd_core)
+target_compile_options(epd_core_tests PRIVATE -Wall -Wextra)
+add_test(NAME epd_core_tests COMMAND epd_core_tests)
+
+if(NOT EPD_BUILD_PLUGIN)
+  return()
+endif()
+
+# --- LAMMPS headers -----------------------------------------------------------------------------
+if(NOT LAMMPS_HEADERS)
+  if(LAMMPS_SOURCE_DIR)
+    foreach(candidate ${LAMMPS_SOURCE_DIR} ${LAMMPS_SOURCE_DIR}/src)
+      if(EXISTS ${candidate}/pointers.h)
+        set(LAMMPS_HEADERS ${candidate})
+        break()
+      endif()
+    endforeach()
+  elseif(LAMMPS_ROOT)
+    set(LAMMPS_HEADERS ${LAMMPS_ROOT}/include/lammps)
+  endif()
+endif()
+if(NOT LAMMPS_HEADERS OR NOT EXISTS ${LAMMPS_HEADERS}/pointers.h)
+  message(FATAL_ERROR "LAMMPS headers not found: set LAMMPS_HEADERS, LAMMPS_SOURCE_DIR or "
+                      "LAMMPS_ROOT (got '${LAMMPS_HEADERS}')")
+endif()
+# Debian's liblammps-dev (2022) lacks the neighbor-request API used here and must not be mixed in.
+file(READ ${LAMMPS_HEADERS}/neighbor.h neighbor_header)
+if(NOT neighbor_header MATCHES "add_request")
+  message(FATAL_ERROR "${LAMMPS_HEADERS} is an old LAMMPS; 22Jul2025 or newer is required")
+endif()
+message(STATUS "LAMMPS headers: ${LAMMPS_HEADERS} (LAMMPS_${LAMMPS_SIZES})")
+
+# --- MPI headers --------------------------------------------------------------------------------
+if(MPI_HEADERS)
+  if(NOT EXISTS ${MPI_HEADERS}/mpi.h)
+    message(FATAL_ERROR "MPI_HEADERS=${MPI_HEADERS} has no mpi.h")
+  endif()
+  set(epd_mpi_include ${MPI_HEADERS})
+else()
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  set(epd_mpi_include ${MPI_CXX_INCLUDE_DIRS})
+endif()
+message(STATUS "MPI headers: ${epd_mpi_include}")
+
+add_library(epdplugin MODULE
+  src-plugin/lammps/epd_plugin.cpp
+  src-plugin/lammps/epd_lammps_common.cpp
+  src-plugin/lammps/pair_epd_gap_base.cpp
+  src-plugin/lammps/pair_epd_lubricate.cpp
+  src-plugin/lammps/pair_epd_vdw.cpp
+  src-plugin/lammps/fix_epd_field.cpp)
+target_link_libraries(epdplugin PRIVATE epd_core)
+target_include_directories(epdplugin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/lammps
+                                             ${LAMMPS_HEADERS} ${epd_mpi_include})
+target_compile_definitions(epdplugin PRIVATE LAMMPS_${LAMMPS_SIZES})
+target_compile_options(epdplugin PRIVATE -Wall -Wextra -Wno-unused-parameter)
+set_target_properties(epdplugin PROPERTIES PREFIX "" SUFFIX ".so"
+                      LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,217 @@
+/* Host-independent physics of the EPD model (Lavrov, "Discrete-element model of electrophoretic
+   deposition in systems with small Debye length"). Equation numbers refer to that paper.
+
+   No LAMMPS (or LIGGGHTS) header is included here: the host adapters pass radii, gaps,
+   velocities and parameters and receive forces, energies and resistance coefficients.
+   All quantities are SI. */
+
+#ifndef EPD_PHYSICS_H
+#define EPD_PHYSICS_H
+
+#include <algorithm>
+#include <cmath>
+
+namespace epd {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kVacuumPermittivity = 8.8541878128e-12;    // F/m, CODATA 2018
+
+// Default gap floor (m) of all singular surface forces: a molecular-roughness / Stern-layer scale.
+constexpr double kDefaultGapFloor = 4.0e-10;
+
+inline double sphere_volume(double radius)
+{
+  return 4.0 / 3.0 * kPi * radius * radius * radius;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Single-particle terms
+// ---------------------------------------------------------------------------------------------
+
+// Eq 6 (kappa > 0) or Eq 7 (kappa <= 0, the kappa R >> 1 limit).
+inline double effective_charge(double radius, double rel_permittivity, double zeta, double kappa)
+{
+  const double smoluchowski = 6.0 * kPi * radius * kVacuumPermittivity * rel_permittivity * zeta;
+  if (kappa <= 0.0) return smoluchowski;
+  const double kr = kappa * radius;
+  return smoluchowski * (6.0 + kr) / (9.0 + kr);
+}
+
+// Eq 3 (kappa <= 0) or Eq 4, per unit field: the electrophoretic mobility (m^2/(V s)).
+inline double mobility(double radius, double rel_permittivity, double zeta, double viscosity,
+                       double kappa)
+{
+  const double smoluchowski = kVacuumPermittivity * rel_permittivity * zeta / viscosity;
+  if (kappa <= 0.0) return smoluchowski;
+  const double kr = kappa * radius;
+  return smoluchowski * (6.0 + kr) / (9.0 + kr);
+}
+
+// Eq 5: the drag force is -stokes_resistance * v.
+inline double stokes_resistance(double viscosity, double radius)
+{
+  return 6.0 * kPi * viscosity * radius;
+}
+
+// Half the displaced fluid mass (Eq 1).
+inline double added_mass(double radius, double fluid_density)
+{
+  return 0.5 * fluid_density * sphere_volume(radius);
+}
+
+// Eq 13 per unit gravitational acceleration: particle mass minus displaced fluid mass.
+inline double buoyant_mass(double particle_mass, double radius, double fluid_density)
+{
+  return particle_mass - fluid_density * sphere_volume(radius);
+}
+
+// Eq 25 generalised to any mass: (m_p + m_a) / (6 pi mu R); equals 2 rho R^2/(9 mu),
+// rho = rho_p + rho_f/2, for a homogeneous sphere.
+inline double speed_up_time(double particle_mass, double radius, double fluid_density,
+                            double viscosity)
+{
+  return (particle_mass + added_mass(radius, fluid_density)) / stokes_resistance(viscosity, radius);
+}
+
+// The single-particle forces of Eq 15 (field Eq 2/6/7, Stokes drag Eq 5, gravity + buoyancy
+// Eq 13) and the factor that turns the particle mass into the inertia m_p + m_a.
+struct FieldParameters {
+  double efield[3] = {0.0, 0.0, 0.0};     // V/m
+  double zeta = 0.0;                      // V
+  double viscosity = 0.0;                 // Pa s
+  double rel_permittivity = 0.0;
+  double kappa = 0.0;                     // 1/m; <= 0 selects Eq 7
+  double gravity[3] = {0.0, 0.0, 0.0};    // m/s^2
+  double fluid_density = 0.0;             // kg/m^3
+};
+
+struct FieldForces {
+  double field[3];
+  double drag[3];
+  double gravity[3];
+  double inertia_ratio;    // m_p / (m_p + m_a)
+};
+
+inline FieldForces field_forces(const FieldParameters &p, double radius, double mass,
+                                const double v[3])
+{
+  FieldForces out;
+  const double q = effective_charge(radius, p.rel_permittivity, p.zeta, p.kappa);
+  const double zeta_drag = stokes_resistance(p.viscosity, radius);
+  const double mb = buoyant_mass(mass, radius, p.fluid_density);
+  for (int d = 0; d < 3; d++) {
+    out.field[d] = q * p.efield[d];
+    out.drag[d] = -zeta_drag * v[d];
+    out.gravity[d] = mb * p.gravity[d];
+  }
+  out.inertia_ratio = mass / (mass + added_mass(radius, p.fluid_density));
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Pair terms. h is the surface gap r - Ri - Rj (negative on overlap).
+// ---------------------------------------------------------------------------------------------
+
+// Eq 18.
+inline double reduced_radius(double ri, double rj)
+{
+  return 2.0 * ri * rj / (ri + rj);
+}
+
+// Eq 20 with a user factor: the forces act for h <= factor * max(Ri, Rj).
+inline double pair_cutoff_gap(double ri, double rj, double factor)
+{
+  return factor * std::max(ri, rj);
+}
+
+// Normal squeeze-film lubrication, Eq 17. The force on i is
+//   F_i = -resistance * ((v_i - v_j) . n) n,   n = (x_i - x_j) / r,
+// with the gap floored at gap_floor so that contact and overlap stay finite.
+struct PairLubrication {
+  double viscosity = 0.0;
+  double cutoff_factor = 1.0;
+  double gap_floor = kDefaultGapFloor;
+
+  bool acts(double ri, double rj, double gap) const
+  {
+    return gap <= pair_cutoff_gap(ri, rj, cutoff_factor);
+  }
+
+  double resistance(double ri, double rj, double gap) const
+  {
+    const double rr = reduced_radius(ri, rj);
+    return 3.0 * kPi * viscosity * rr * rr / (2.0 * std::max(gap, gap_floor));
+  }
+
+  // Scalar f such that F_i = f * del, del = x_i - x_j, dv = v_i - v_j (the LAMMPS fpair).
+  double force_over_r_vector(double ri, double rj, double gap, const double del[3],
+                             const double dv[3], double rsq) const
+  {
+    const double vn = del[0] * dv[0] + del[1] * dv[1] + del[2] * dv[2];
+    return -resistance(ri, rj, gap) * vn / rsq;
+  }
+};
+
+// Sphere-sphere van der Waals attraction (Hamaker), Eq 16 for the force.
+//   U(h) = -(A/6) [2RiRj/(h(h+2Ri+2Rj)) + 2RiRj/((h+2Ri)(h+2Rj)) + ln(h(h+2Ri+2Rj)/((h+2Ri)(h+2Rj)))]
+// and F = dU/dh > 0 (attraction). Below gap_floor the force is held at F(gap_floor) and the
+// energy continued linearly, so that F = dU/dh everywhere.
+struct PairVanDerWaals {
+  double hamaker = 0.0;
+  double cutoff_factor = 1.0;
+  double gap_floor = kDefaultGapFloor;
+
+  bool acts(double ri, double rj, double gap) const
+  {
+    return gap <= pair_cutoff_gap(ri, rj, cutoff_factor);
+  }
+
+  // Magnitude of the attraction (N), Eq 16.
+  double attraction(double ri, double rj, double gap) const
+  {
+    const double h = std::max(gap, gap_floor);
+    const double rirj = ri * rj;
+    const double a = h + 2.0 * ri + 2.0 * rj;
+    const double b = h * h + 2.0 * h * ri + 2.0 * h * rj + 4.0 * rirj;
+    return 32.0 * hamaker * rirj * rirj * rirj * (h + ri + rj) / (3.0 * h * h * a * a * b * b);
+  }
+
+  double energy(double ri, double rj, double gap) const
+  {
+    const double h = std::max(gap, gap_floor);
+    const double rirj = ri * rj;
+    const double outer = h * (h + 2.0 * ri + 2.0 * rj);    // r^2 - (Ri+Rj)^2
+    const double inner = (h + 2.0 * ri) * (h + 2.0 * rj);  // r^2 - (Ri-Rj)^2
+    const double u = -hamaker / 6.0 *
+        (2.0 * rirj / outer + 2.0 * rirj / inner + std::log(outer / inner));
+    if (gap >= gap_floor) return u;
+    return u + attraction(ri, rj, gap) * (gap - gap_floor);
+  }
+
+  // Scalar f such that F_i = f * del, del = x_i - x_j (attraction pulls i toward j).
+  double force_over_r(double ri, double rj, double gap, double r) const
+  {
+    return -attraction(ri, rj, gap) / r;
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+// Particle-electrode lubrication, Eq 19 with the cut-off of Eq 21:
+//   F = -resistance * (v . n) n for h <= factor * R, n the wall normal into the fluid.
+// ---------------------------------------------------------------------------------------------
+struct WallLubrication {
+  double viscosity = 0.0;
+  double cutoff_factor = 1.0;
+  double gap_floor = kDefaultGapFloor;
+
+  bool acts(double radius, double gap) const { return gap <= cutoff_factor * radius; }
+
+  double resistance(double radius, double gap) const
+  {
+    return 6.0 * kPi * viscosity * radius * radius / std::max(gap, gap_floor);
+  }
+};
+
+}    // namespace epd
+
+#endif

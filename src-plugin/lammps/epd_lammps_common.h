@@ -1,0 +1,28 @@
+/* Helpers shared by the LAMMPS adapters of the EPD styles: argument parsing with style-named
+   errors, the host checks every style needs, and per-type maximum radii for cut-offs. */
+
+#ifndef LMP_EPD_LAMMPS_COMMON_H
+#define LMP_EPD_LAMMPS_COMMON_H
+
+#include "pointers.h"
+
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+namespace EPD {
+
+// A number given after `keyword`; a missing or non-numeric value is a LAMMPS error naming both.
+double parse_number(LAMMPS *lmp, const std::string &style, const std::string &keyword, int narg,
+                    char **arg, int index);
+
+// Errors unless the run uses units si and atoms carry radius and per-atom mass.
+void require_si_and_spheres(LAMMPS *lmp, const std::string &style);
+
+// Largest radius of each atom type over all ranks (index 1..ntypes; 0 where a type has no atoms).
+std::vector<double> max_radius_per_type(LAMMPS *lmp);
+
+}    // namespace EPD
+}    // namespace LAMMPS_NS
+
+#endif

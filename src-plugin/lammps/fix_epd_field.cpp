@@ -1,0 +1,191 @@
+#include "fix_epd_field.h"
+
+#include "epd_lammps_common.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "modify.h"
+#include "update.h"
+
+#include <cmath>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+static const char *const STYLE = "Fix epd/field";
+
+FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), sums_current(false)
+{
+  vector_flag = 1;
+  size_vector = NSUM;
+  global_freq = 1;
+  extvector = 1;
+  for (double &s : sums) s = 0.0;
+
+  bool have_efield = false, have_zeta = false, have_viscosity = false, have_permittivity = false;
+  const std::string cmd = "fix epd/field";
+  auto number = [&](const char *key, int index) {
+    return EPD::parse_number(lmp, cmd, key, narg, arg, index);
+  };
+
+  int iarg = 3;
+  while (iarg < narg) {
+    const char *key = arg[iarg];
+    if (strcmp(key, "efield") == 0) {
+      for (int d = 0; d < 3; d++) params.efield[d] = number(key, iarg + 1 + d);
+      have_efield = true;
+      iarg += 4;
+    } else if (strcmp(key, "zeta") == 0) {
+      params.zeta = number(key, iarg + 1);
+      have_zeta = true;
+      iarg += 2;
+    } else if (strcmp(key, "viscosity") == 0) {
+      params.viscosity = number(key, iarg + 1);
+      if (!(params.viscosity > 0.0))
+        error->all(FLERR, "{} viscosity must be > 0, got {}", STYLE, arg[iarg + 1]);
+      have_viscosity = true;
+      iarg += 2;
+    } else if (strcmp(key, "permittivity") == 0) {
+      params.rel_permittivity = number(key, iarg + 1);
+      if (!(params.rel_permittivity > 0.0))
+        error->all(FLERR, "{} permittivity must be > 0, got {}", STYLE, arg[iarg + 1]);
+      have_permittivity = true;
+      iarg += 2;
+    } else if (strcmp(key, "kappa") == 0) {
+      params.kappa = number(key, iarg + 1);
+      if (!(params.kappa > 0.0))
+        error->all(FLERR, "{} kappa must be > 0, got {}", STYLE, arg[iarg + 1]);
+      iarg += 2;
+    } else if (strcmp(key, "gravity") == 0) {
+      for (int d = 0; d < 3; d++) params.gravity[d] = number(key, iarg + 1 + d);
+      iarg += 4;
+    } else if (strcmp(key, "fluid_density") == 0) {
+      params.fluid_density = number(key, iarg + 1);
+      if (!(params.fluid_density >= 0.0))
+        error->all(FLERR, "{} fluid_density must be >= 0, got {}", STYLE, arg[iarg + 1]);
+      iarg += 2;
+    } else if (strcmp(key, "wall") == 0) {
+      if (iarg + 2 >= narg)
+        error->all(FLERR, "Illegal fix epd/field command: wall expects FACE COORD");
+      const char *face = arg[iarg + 1];
+      static const char *const faces[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
+      int which = -1;
+      for (int k = 0; k < 6; k++)
+        if (strcmp(face, faces[k]) == 0) which = k;
+      if (which < 0)
+        error->all(FLERR, "{} wall face must be one of xlo xhi ylo yhi zlo zhi, got {}", STYLE,
+                   face);
+      Wall w{which / 2, (which % 2 == 0) ? 1 : -1, number("wall", iarg + 2)};
+      for (const Wall &other : walls)
+        if (other.dim == w.dim && other.side == w.side)
+          error->all(FLERR, "{} wall {} is given twice", STYLE, face);
+      if (domain->periodicity[w.dim])
+        error->all(FLERR, "{} wall {} requires a non-periodic {} dimension", STYLE, face,
+                   "xyz"[w.dim]);
+      walls.push_back(w);
+      iarg += 3;
+    } else if (strcmp(key, "wall_cutoff") == 0) {
+      wall_lub.cutoff_factor = number(key, iarg + 1);
+      if (!(wall_lub.cutoff_factor > 0.0))
+        error->all(FLERR, "{} wall_cutoff must be > 0, got {}", STYLE, arg[iarg + 1]);
+      iarg += 2;
+    } else if (strcmp(key, "wall_hmin") == 0) {
+      wall_lub.gap_floor = number(key, iarg + 1);
+      if (!(wall_lub.gap_floor > 0.0))
+        error->all(FLERR, "{} wall_hmin must be > 0, got {}", STYLE, arg[iarg + 1]);
+      iarg += 2;
+    } else {
+      error->all(FLERR, "Unknown fix epd/field keyword: {}", key);
+    }
+  }
+
+  const char *missing = !have_efield ? "efield"
+      : !have_zeta                   ? "zeta"
+      : !have_viscosity              ? "viscosity"
+      : !have_permittivity           ? "permittivity"
+                                     : nullptr;
+  if (missing) error->all(FLERR, "Illegal fix epd/field command: missing required keyword {}", missing);
+  wall_lub.viscosity = params.viscosity;
+  EPD::require_si_and_spheres(lmp, STYLE);
+}
+
+int FixEPDField::setmask()
+{
+  return POST_FORCE;
+}
+
+void FixEPDField::init()
+{
+  EPD::require_si_and_spheres(lmp, STYLE);
+  for (const Wall &w : walls)
+    if (domain->periodicity[w.dim])
+      error->all(FLERR, "{} wall requires a non-periodic {} dimension", STYLE, "xyz"[w.dim]);
+
+  // The added-mass rescaling must see every force: warn if a later fix still adds some.
+  if (params.fluid_density > 0.0) {
+    bool after = false;
+    for (int k = 0; k < modify->nfix; k++) {
+      if (modify->fix[k] == this) {
+        after = true;
+      } else if (after && (modify->fmask[k] & POST_FORCE)) {
+        if (comm->me == 0)
+          error->warning(FLERR, "{} {}: fix {} adds forces after the added-mass rescaling; define "
+                         "it before fix {}", STYLE, id, modify->fix[k]->id, id);
+      }
+    }
+  }
+}
+
+void FixEPDField::setup(int vflag)
+{
+  post_force(vflag);
+}
+
+void FixEPDField::post_force(int /*vflag*/)
+{
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  const double *radius = atom->radius;
+  const double *rmass = atom->rmass;
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+
+  for (double &s : sums_local) s = 0.0;
+  sums_current = false;
+
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const epd::FieldForces ff = epd::field_forces(params, radius[i], rmass[i], v[i]);
+    double wall_force[3] = {0.0, 0.0, 0.0};
+    bool near_wall = false;
+    for (const Wall &w : walls) {
+      const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
+      if (!wall_lub.acts(radius[i], gap)) continue;
+      near_wall = true;
+      wall_force[w.dim] -= wall_lub.resistance(radius[i], gap) * v[i][w.dim];
+    }
+    for (int d = 0; d < 3; d++) {
+      f[i][d] = (f[i][d] + ff.field[d] + ff.drag[d] + ff.gravity[d] + wall_force[d]) *
+          ff.inertia_ratio;
+      sums_local[d] += ff.field[d];
+      sums_local[3 + d] += ff.drag[d];
+      sums_local[6 + d] += ff.gravity[d];
+      sums_local[9 + d] += wall_force[d];
+    }
+    if (near_wall) sums_local[12] += 1.0;
+  }
+}
+
+double FixEPDField::compute_vector(int n)
+{
+  if (!sums_current) {
+    MPI_Allreduce(sums_local, sums, NSUM, MPI_DOUBLE, MPI_SUM, world);
+    sums_current = true;
+  }
+  return sums[n];
+}

@@ -1,0 +1,50 @@
+/* fix epd/field: electrophoretic field force with the effective charge of Eq 6/7, Stokes drag
+   (Eq 5), gravity + buoyancy (Eq 13), added mass, and electrode-wall lubrication (Eq 19, 21). */
+
+#ifdef FIX_CLASS
+// clang-format off
+FixStyle(epd/field,FixEPDField);
+// clang-format on
+#else
+
+#ifndef LMP_FIX_EPD_FIELD_H
+#define LMP_FIX_EPD_FIELD_H
+
+#include "epd_physics.h"
+#include "fix.h"
+
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixEPDField : public Fix {
+ public:
+  FixEPDField(class LAMMPS *, int, char **);
+
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void post_force(int) override;
+  double compute_vector(int) override;
+
+  // One electrode plane: dimension, side (+1 for a lo face, -1 for hi) and coordinate.
+  struct Wall {
+    int dim;
+    int side;
+    double coord;
+  };
+
+ protected:
+  epd::FieldParameters params;
+  epd::WallLubrication wall_lub;
+  std::vector<Wall> walls;
+
+  enum { NSUM = 13 };
+  double sums_local[NSUM], sums[NSUM];
+  bool sums_current;
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif

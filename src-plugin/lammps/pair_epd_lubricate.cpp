@@ -1,0 +1,123 @@
+#include "pair_epd_lubricate.h"
+
+#include "epd_lammps_common.h"
+#include "epd_physics.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "force.h"
+#include "neigh_list.h"
+#include "utils.h"
+
+#include <cstring>
+
+using namespace LAMMPS_NS;
+
+PairEPDLubricate::PairEPDLubricate(LAMMPS *lmp) :
+    PairEPDGapBase(lmp, "epd/lubricate"), viscosity(0.0)
+{
+}
+
+void PairEPDLubricate::settings(int narg, char **arg)
+{
+  if (narg < 1)
+    error->all(FLERR, "Illegal pair_style epd/lubricate command: missing viscosity mu (Pa s)");
+  viscosity = EPD::parse_number(lmp, "pair_style epd/lubricate", "viscosity", narg, arg, 0);
+  if (!(viscosity > 0.0))
+    error->all(FLERR, "Pair style epd/lubricate viscosity must be > 0, got {}", arg[0]);
+  int iarg = 1;
+  while (iarg < narg) {
+    const int used = parse_gap_keyword(narg, arg, iarg);
+    if (used == 0) error->all(FLERR, "Unknown pair_style epd/lubricate keyword: {}", arg[iarg]);
+    iarg += used;
+  }
+}
+
+void PairEPDLubricate::coeff(int narg, char **arg)
+{
+  int ilo, ihi, jlo, jhi;
+  coeff_types(narg, arg, 0, ilo, ihi, jlo, jhi);
+  for (int i = ilo; i <= ihi; i++)
+    for (int j = std::max(jlo, i); j <= jhi; j++) setflag[i][j] = 1;
+}
+
+void PairEPDLubricate::init_style()
+{
+  PairEPDGapBase::init_style();
+  if (!comm->ghost_velocity)
+    error->all(FLERR,
+               "Pair style epd/lubricate requires ghost atoms store velocity: use comm_modify vel yes");
+}
+
+void PairEPDLubricate::compute(int eflag, int vflag)
+{
+  ev_init(eflag, vflag);
+
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  const double *radius = atom->radius;
+  const int nlocal = atom->nlocal;
+  const int newton_pair = force->newton_pair;
+
+  const epd::PairLubrication lub{viscosity, cutoff_factor, gap_floor};
+
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    const int *jlist = firstneigh[i];
+    const int jnum = numneigh[i];
+    for (int jj = 0; jj < jnum; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
+      double r, gap;
+      if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) continue;
+      const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
+      const double fpair = lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
+
+      f[i][0] += del[0] * fpair;
+      f[i][1] += del[1] * fpair;
+      f[i][2] += del[2] * fpair;
+      if (newton_pair || j < nlocal) {
+        f[j][0] -= del[0] * fpair;
+        f[j][1] -= del[1] * fpair;
+        f[j][2] -= del[2] * fpair;
+      }
+      if (evflag) ev_tally(i, j, nlocal, newton_pair, 0.0, 0.0, fpair, del[0], del[1], del[2]);
+    }
+  }
+  if (vflag_fdotr) virial_fdotr_compute();
+}
+
+double PairEPDLubricate::single(int i, int j, int /*itype*/, int /*jtype*/, double rsq,
+                                double /*factor_coul*/, double /*factor_lj*/, double &fforce)
+{
+  fforce = 0.0;
+  double **x = atom->x;
+  double **v = atom->v;
+  const double *radius = atom->radius;
+  double r, gap;
+  if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) return 0.0;
+  const epd::PairLubrication lub{viscosity, cutoff_factor, gap_floor};
+  const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+  const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
+  fforce = lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
+  return 0.0;
+}
+
+void PairEPDLubricate::write_style_settings(FILE *fp)
+{
+  fwrite(&viscosity, sizeof(double), 1, fp);
+}
+
+void PairEPDLubricate::read_style_settings(FILE *fp)
+{
+  if (comm->me == 0) utils::sfread(FLERR, &viscosity, sizeof(double), 1, fp, nullptr, error);
+  MPI_Bcast(&viscosity, 1, MPI_DOUBLE, 0, world);
+}

@@ -1,0 +1,1 @@
+"""Tools of the EPD-DEM LAMMPS plugin: plugin registration, runs and post-processing."""
