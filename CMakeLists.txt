@@ -81,7 +81,8 @@ add_library(epdplugin MODULE
   src-plugin/lammps/pair_epd_gap_base.cpp
   src-plugin/lammps/pair_epd_lubricate.cpp
   src-plugin/lammps/pair_epd_vdw.cpp
-  src-plugin/lammps/fix_epd_field.cpp)
+  src-plugin/lammps/fix_epd_field.cpp
+  src-plugin/lammps/fix_epd_integrate.cpp)
 target_link_libraries(epdplugin PRIVATE epd_core)
 target_include_directories(epdplugin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/lammps
                                              ${LAMMPS_HEADERS} ${epd_mpi_include})

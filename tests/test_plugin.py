@@ -47,7 +47,7 @@ def test_explicit_plugin_load_with_bare_binary(tmp_path):
     loaded = subprocess.run([binary, "-in", "in.test"], cwd=tmp_path, env=env,
                             capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
     assert loaded.returncode == 0, loaded.stdout[-2000:]
-    assert loaded.stdout.count("Loading plugin: EPD") == 3
+    assert loaded.stdout.count("Loading plugin: EPD") == 4    # 2 pair + 2 fix styles
 
 
 @pytest.mark.parametrize("name", ["epd_lubricate", "epd_vdw"])

@@ -4,6 +4,7 @@
    installations (such as the PyPI wheel) that ship no lammpsplugin.h or version.h. */
 
 #include "fix_epd_field.h"
+#include "fix_epd_integrate.h"
 #include "lammps.h"
 #include "pair_epd_lubricate.h"
 #include "pair_epd_vdw.h"
@@ -39,6 +40,11 @@ static Pair *create_pair_epd_vdw(LAMMPS *lmp)
   return new PairEPDVdW(lmp);
 }
 
+static Fix *create_fix_epd_integrate(LAMMPS *lmp, int narg, char **arg)
+{
+  return new FixEPDIntegrate(lmp, narg, arg);
+}
+
 static Fix *create_fix_epd_field(LAMMPS *lmp, int narg, char **arg)
 {
   return new FixEPDField(lmp, narg, arg);
@@ -69,5 +75,10 @@ extern "C" void lammpsplugin_init(void *lmp_ptr, void *handle, void *regfunc)
   plugin.name = "epd/field";
   plugin.info = "EPD field force, Stokes drag, gravity, added mass, wall lubrication";
   plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix_epd_field;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.name = "epd/integrate";
+  plugin.info = "EPD stiff-stable integrator: implicit resistances, adaptive step, deposition";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &create_fix_epd_integrate;
   (*register_plugin)(&plugin, lmp);
 }

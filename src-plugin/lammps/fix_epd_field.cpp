@@ -18,7 +18,7 @@ using namespace FixConst;
 static const char *const STYLE = "Fix epd/field";
 
 FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), sums_current(false)
+    Fix(lmp, narg, arg), sums_current(false), resistances_elsewhere(false)
 {
   vector_flag = 1;
   size_vector = NSUM;
@@ -125,8 +125,10 @@ void FixEPDField::init()
     if (domain->periodicity[w.dim])
       error->all(FLERR, "{} wall requires a non-periodic {} dimension", STYLE, "xyz"[w.dim]);
 
+  resistances_elsewhere = !modify->get_fix_by_style("^epd/integrate").empty();
+
   // The added-mass rescaling must see every force: warn if a later fix still adds some.
-  if (params.fluid_density > 0.0) {
+  if (params.fluid_density > 0.0 && !resistances_elsewhere) {
     bool after = false;
     for (int k = 0; k < modify->nfix; k++) {
       if (modify->fix[k] == this) {
@@ -170,8 +172,11 @@ void FixEPDField::post_force(int /*vflag*/)
       wall_force[w.dim] -= wall_lub.resistance(radius[i], gap) * v[i][w.dim];
     }
     for (int d = 0; d < 3; d++) {
-      f[i][d] = (f[i][d] + ff.field[d] + ff.drag[d] + ff.gravity[d] + wall_force[d]) *
-          ff.inertia_ratio;
+      if (resistances_elsewhere)
+        f[i][d] += ff.field[d] + ff.gravity[d];
+      else
+        f[i][d] = (f[i][d] + ff.field[d] + ff.drag[d] + ff.gravity[d] + wall_force[d]) *
+            ff.inertia_ratio;
       sums_local[d] += ff.field[d];
       sums_local[3 + d] += ff.drag[d];
       sums_local[6 + d] += ff.gravity[d];

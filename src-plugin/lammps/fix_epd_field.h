@@ -34,6 +34,11 @@ class FixEPDField : public Fix {
     double coord;
   };
 
+  // For fix epd/integrate, which treats drag, wall lubrication and added mass itself.
+  const epd::FieldParameters &field_parameters() const { return params; }
+  const epd::WallLubrication &wall_lubrication() const { return wall_lub; }
+  const std::vector<Wall> &wall_list() const { return walls; }
+
  protected:
   epd::FieldParameters params;
   epd::WallLubrication wall_lub;
@@ -42,6 +47,9 @@ class FixEPDField : public Fix {
   enum { NSUM = 13 };
   double sums_local[NSUM], sums[NSUM];
   bool sums_current;
+  // With fix epd/integrate the resistances and the inertia are integrated there: this fix then
+  // adds only the field and gravity forces (and reports drag and wall forces of the current v).
+  bool resistances_elsewhere;
 };
 
 }    // namespace LAMMPS_NS

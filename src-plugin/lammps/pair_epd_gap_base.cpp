@@ -45,14 +45,15 @@ void PairEPDGapBase::allocate()
 
 int PairEPDGapBase::parse_gap_keyword(int narg, char **arg, int iarg)
 {
+  const std::string command = "pair_style " + style.substr(11);
   if (strcmp(arg[iarg], "cutoff") == 0) {
-    cutoff_factor = EPD::parse_number(lmp, style, "cutoff", narg, arg, iarg + 1);
+    cutoff_factor = EPD::parse_number(lmp, command, "cutoff", narg, arg, iarg + 1);
     if (!(cutoff_factor > 0.0))
       error->all(FLERR, "{} cutoff must be > 0, got {}", style, arg[iarg + 1]);
     return 2;
   }
   if (strcmp(arg[iarg], "hmin") == 0) {
-    gap_floor = EPD::parse_number(lmp, style, "hmin", narg, arg, iarg + 1);
+    gap_floor = EPD::parse_number(lmp, command, "hmin", narg, arg, iarg + 1);
     if (!(gap_floor > 0.0)) error->all(FLERR, "{} hmin must be > 0, got {}", style, arg[iarg + 1]);
     return 2;
   }
@@ -97,7 +98,8 @@ double PairEPDGapBase::init_one(int i, int j)
 bool PairEPDGapBase::gap_in_range(double ri, double rj, double rsq, double &r, double &gap) const
 {
   const double reach = ri + rj + epd::pair_cutoff_gap(ri, rj, cutoff_factor);
-  if (rsq > reach * reach) return false;
+  // Coincident centres have no line of centres: such a pair exerts no force.
+  if (rsq > reach * reach || rsq == 0.0) return false;
   r = sqrt(rsq);
   gap = r - ri - rj;
   return true;

@@ -7,6 +7,7 @@
 #include "comm.h"
 #include "error.h"
 #include "force.h"
+#include "modify.h"
 #include "neigh_list.h"
 #include "utils.h"
 
@@ -15,7 +16,7 @@
 using namespace LAMMPS_NS;
 
 PairEPDLubricate::PairEPDLubricate(LAMMPS *lmp) :
-    PairEPDGapBase(lmp, "epd/lubricate"), viscosity(0.0)
+    PairEPDGapBase(lmp, "epd/lubricate"), viscosity(0.0), resistance_elsewhere(false)
 {
 }
 
@@ -48,11 +49,20 @@ void PairEPDLubricate::init_style()
   if (!comm->ghost_velocity)
     error->all(FLERR,
                "Pair style epd/lubricate requires ghost atoms store velocity: use comm_modify vel yes");
+  resistance_elsewhere = !modify->get_fix_by_style("^epd/integrate").empty();
+  active.assign(atom->ntypes + 1, std::vector<char>(atom->ntypes + 1, 0));
+}
+
+double PairEPDLubricate::init_one(int i, int j)
+{
+  active[i][j] = active[j][i] = 1;
+  return PairEPDGapBase::init_one(i, j);
 }
 
 void PairEPDLubricate::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
+  if (resistance_elsewhere) return;
 
   double **x = atom->x;
   double **v = atom->v;

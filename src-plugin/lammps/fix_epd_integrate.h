@@ -1,0 +1,123 @@
+/* fix epd/integrate: stiff-stable integrator of the EPD model. Stokes drag, electrode-wall and
+   pair lubrication are integrated exactly/implicitly (see epd_integrator.h), all other forces
+   explicitly; optional adaptive step, deposition (freeze or contact) and Brownian motion. */
+
+#ifdef FIX_CLASS
+// clang-format off
+FixStyle(epd/integrate,FixEPDIntegrate);
+// clang-format on
+#else
+
+#ifndef LMP_FIX_EPD_INTEGRATE_H
+#define LMP_FIX_EPD_INTEGRATE_H
+
+#include "epd_integrator.h"
+#include "epd_physics.h"
+#include "fix.h"
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixEPDIntegrate : public Fix {
+ public:
+  FixEPDIntegrate(class LAMMPS *, int, char **);
+  ~FixEPDIntegrate() override;
+
+  int setmask() override;
+  void init() override;
+  void init_list(int, class NeighList *) override;
+  void setup(int) override;
+  void initial_integrate(int) override;
+  void end_of_step() override;
+  void reset_dt() override;
+  double compute_scalar() override;
+  double compute_vector(int) override;
+  double memory_usage() override;
+
+  void grow_arrays(int) override;
+  void copy_arrays(int, int, int) override;
+  void set_arrays(int) override;
+  int pack_exchange(int, double *) override;
+  int unpack_exchange(int, double *) override;
+  int pack_restart(int, double *) override;
+  void unpack_restart(int, int) override;
+  int size_restart(int) override;
+  int maxsize_restart() override;
+
+  int pack_forward_comm(int, int *, double *, int, int *) override;
+  void unpack_forward_comm(int, int, double *) override;
+
+ private:
+  enum DepositMode { DEPOSIT_CONTACT, DEPOSIT_FREEZE };
+  enum Status { FREE = 0, FROZEN = 1, PRESCRIBED = 2 };    // how an atom's velocity is known
+
+  // settings
+  bool adapt;
+  double xfrac, dtmin, dtmax;
+  DepositMode deposit_mode;
+  double deposit_gap;      // hmin of the deposition criterion
+  double range_factor;     // neighbours count for the step control when h <= range*max(Ri,Rj)
+  double temperature;
+  std::uint64_t seed;
+  std::string log_name;
+  FILE *log_fp;
+  double cg_tol;
+  int cg_maxiter;
+
+  class FixEPDField *field;
+  class PairEPDLubricate *lubricate;
+  class NeighList *list;
+
+  // per-atom persistent state (exchanged with atoms and kept in restarts)
+  double *deposit_time;    // -1 until deposited (the per-atom vector output)
+  double *touched;         // what it deposited on: atom id > 0, -1-face for an electrode face
+  double **previous;       // x and explicit f at the previous step, and whether they are set
+
+  // per-atom scratch of the current step (local + ghost)
+  int nmax_scratch;
+  double *status;          // Status (+ 4 if deposited), forward-communicated
+  double **resistance;     // self-resistance A: xx yy zz xy xz yz
+  double **fext;           // explicit force + coupling to prescribed/frozen neighbours
+  double **vterm;          // terminal velocity A^-1 force, for the step control
+  double **cg_x, **cg_r, **cg_z, **cg_p, **cg_q;
+  double **vnew, **disp, **half, **xmid;    // the step's new v, displacement, midpoint
+  bool resistance_varies;    // walls or pair lubrication: resistances depend on position
+  std::vector<epd::ExponentialStep> steps;
+
+  struct Coupling {
+    int i, j;
+    double beta;
+    double n[3];
+  };
+  std::vector<Coupling> couplings;    // lubrication between two FREE atoms
+
+  // communication selectors
+  int comm_mode;
+  double **comm_vec;
+  enum { COMM_STATUS, COMM_VEC3, COMM_SYSTEM };
+
+  // diagnostics
+  int last_cg_iterations;
+  double last_cg_residual;
+  bigint ncoupled_global;
+  double dt_next;
+
+  void grow_scratch();
+  void assemble(double **x, bool refresh_status);
+  void advance_free(double dt, double **vout, double **dx);
+  double step_limit();
+  void choose_dt();
+  void solve_coupled(double dt);
+  void coupled_product(double **in, double **out);
+  int record_events(const std::vector<double> &events);    // returns the global count
+  double dot3(double **a, double **b);
+  void forward_vec3(double **vec);
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif
