@@ -35,8 +35,8 @@ inline void symmetric_eigen3(const double a_in[3][3], double w[3], double q[3][3
       for (int r = p + 1; r < 3; r++) {
         if (a[p][r] == 0.0) continue;
         const double theta = (a[r][r] - a[p][p]) / (2.0 * a[p][r]);
-        const double t = (theta >= 0.0 ? 1.0 : -1.0) /
-            (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
+        const double t =
+            (theta >= 0.0 ? 1.0 : -1.0) / (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
         const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
         for (int k = 0; k < 3; k++) {
           const double akp = a[k][p], akr = a[k][r];
@@ -61,11 +61,11 @@ inline void symmetric_eigen3(const double a_in[3][3], double w[3], double q[3][3
 // The step operator of one particle for a given resistance A, inertia m and step dt.
 // A diagonal A (no lubrication, or walls and pairs along the axes) skips the rotation.
 struct ExponentialStep {
-  double w[3];       // eigenvalues of A (resistances, kg/s)
-  double q[3][3];    // eigenvectors (columns)
-  double decay[3];   // exp(-w dt/m)
-  double onem[3];    // 1 - exp(-w dt/m), kept apart for precision at small steps
-  double relax[3];   // (m/w) (1 - exp(-w dt/m)): the displacement per unit (v0 - v*)
+  double w[3];        // eigenvalues of A (resistances, kg/s)
+  double q[3][3];     // eigenvectors (columns)
+  double decay[3];    // exp(-w dt/m)
+  double onem[3];     // 1 - exp(-w dt/m), kept apart for precision at small steps
+  double relax[3];    // (m/w) (1 - exp(-w dt/m)): the displacement per unit (v0 - v*)
   double mass = 0.0, dt = 0.0;
   bool diagonal = true;
 

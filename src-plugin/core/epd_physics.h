@@ -76,9 +76,9 @@ inline double speed_up_time(double particle_mass, double radius, double fluid_de
 // The single-particle forces of Eq 15 (field Eq 2/6/7, Stokes drag Eq 5, gravity + buoyancy
 // Eq 13) and the factor that turns the particle mass into the inertia m_p + m_a.
 struct FieldParameters {
-  double efield[3] = {0.0, 0.0, 0.0};     // V/m
-  double zeta = 0.0;                      // V
-  double viscosity = 0.0;                 // Pa s
+  double efield[3] = {0.0, 0.0, 0.0};    // V/m
+  double zeta = 0.0;                     // V
+  double viscosity = 0.0;                // Pa s
   double rel_permittivity = 0.0;
   double kappa = 0.0;                     // 1/m; <= 0 selects Eq 7
   double gravity[3] = {0.0, 0.0, 0.0};    // m/s^2
@@ -153,7 +153,8 @@ struct PairLubrication {
 };
 
 // Sphere-sphere van der Waals attraction (Hamaker), Eq 16 for the force.
-//   U(h) = -(A/6) [2RiRj/(h(h+2Ri+2Rj)) + 2RiRj/((h+2Ri)(h+2Rj)) + ln(h(h+2Ri+2Rj)/((h+2Ri)(h+2Rj)))]
+//   U(h) = -(A/6) [2RiRj/(h(h+2Ri+2Rj)) + 2RiRj/((h+2Ri)(h+2Rj)) +
+//   ln(h(h+2Ri+2Rj)/((h+2Ri)(h+2Rj)))]
 // and F = dU/dh > 0 (attraction). Below gap_floor the force is held at F(gap_floor) and the
 // energy continued linearly, so that F = dU/dh everywhere.
 struct PairVanDerWaals {
@@ -180,10 +181,10 @@ struct PairVanDerWaals {
   {
     const double h = std::max(gap, gap_floor);
     const double rirj = ri * rj;
-    const double outer = h * (h + 2.0 * ri + 2.0 * rj);    // r^2 - (Ri+Rj)^2
-    const double inner = (h + 2.0 * ri) * (h + 2.0 * rj);  // r^2 - (Ri-Rj)^2
-    const double u = -hamaker / 6.0 *
-        (2.0 * rirj / outer + 2.0 * rirj / inner + std::log(outer / inner));
+    const double outer = h * (h + 2.0 * ri + 2.0 * rj);      // r^2 - (Ri+Rj)^2
+    const double inner = (h + 2.0 * ri) * (h + 2.0 * rj);    // r^2 - (Ri-Rj)^2
+    const double u =
+        -hamaker / 6.0 * (2.0 * rirj / outer + 2.0 * rirj / inner + std::log(outer / inner));
     if (gap >= gap_floor) return u;
     return u + attraction(ri, rj, gap) * (gap - gap_floor);
   }

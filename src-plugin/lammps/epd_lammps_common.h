@@ -12,15 +12,15 @@
 namespace LAMMPS_NS {
 namespace EPD {
 
-// A number given after `keyword`; a missing or non-numeric value is a LAMMPS error naming both.
-double parse_number(LAMMPS *lmp, const std::string &style, const std::string &keyword, int narg,
-                    char **arg, int index);
+  // A number given after `keyword`; a missing or non-numeric value is a LAMMPS error naming both.
+  double parse_number(LAMMPS *lmp, const std::string &style, const std::string &keyword, int narg,
+                      char **arg, int index);
 
-// Errors unless the run uses units si and atoms carry radius and per-atom mass.
-void require_si_and_spheres(LAMMPS *lmp, const std::string &style);
+  // Errors unless the run uses units si and atoms carry radius and per-atom mass.
+  void require_si_and_spheres(LAMMPS *lmp, const std::string &style);
 
-// Largest radius of each atom type over all ranks (index 1..ntypes; 0 where a type has no atoms).
-std::vector<double> max_radius_per_type(LAMMPS *lmp);
+  // Largest radius of each atom type over all ranks (index 1..ntypes; 0 where a type has no atoms).
+  std::vector<double> max_radius_per_type(LAMMPS *lmp);
 
 }    // namespace EPD
 }    // namespace LAMMPS_NS

@@ -103,12 +103,13 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
     }
   }
 
-  const char *missing = !have_efield ? "efield"
-      : !have_zeta                   ? "zeta"
-      : !have_viscosity              ? "viscosity"
-      : !have_permittivity           ? "permittivity"
-                                     : nullptr;
-  if (missing) error->all(FLERR, "Illegal fix epd/field command: missing required keyword {}", missing);
+  const char *missing = !have_efield         ? "efield"
+                        : !have_zeta         ? "zeta"
+                        : !have_viscosity    ? "viscosity"
+                        : !have_permittivity ? "permittivity"
+                                             : nullptr;
+  if (missing)
+    error->all(FLERR, "Illegal fix epd/field command: missing required keyword {}", missing);
   wall_lub.viscosity = params.viscosity;
   EPD::require_si_and_spheres(lmp, STYLE);
 }
@@ -135,8 +136,10 @@ void FixEPDField::init()
         after = true;
       } else if (after && (modify->fmask[k] & POST_FORCE)) {
         if (comm->me == 0)
-          error->warning(FLERR, "{} {}: fix {} adds forces after the added-mass rescaling; define "
-                         "it before fix {}", STYLE, id, modify->fix[k]->id, id);
+          error->warning(FLERR,
+                         "{} {}: fix {} adds forces after the added-mass rescaling; define "
+                         "it before fix {}",
+                         STYLE, id, modify->fix[k]->id, id);
       }
     }
   }
@@ -175,8 +178,8 @@ void FixEPDField::post_force(int /*vflag*/)
       if (resistances_elsewhere)
         f[i][d] += ff.field[d] + ff.gravity[d];
       else
-        f[i][d] = (f[i][d] + ff.field[d] + ff.drag[d] + ff.gravity[d] + wall_force[d]) *
-            ff.inertia_ratio;
+        f[i][d] =
+            (f[i][d] + ff.field[d] + ff.drag[d] + ff.gravity[d] + wall_force[d]) * ff.inertia_ratio;
       sums_local[d] += ff.field[d];
       sums_local[3 + d] += ff.drag[d];
       sums_local[6 + d] += ff.gravity[d];

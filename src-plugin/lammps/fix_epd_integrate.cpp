@@ -27,7 +27,7 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 static const char *const STYLE = "Fix epd/integrate";
-static constexpr int NPREV = 7;        // previous x (3), previous explicit f (3), set flag
+static constexpr int NPREV = 7;    // previous x (3), previous explicit f (3), set flag
 static constexpr int NPERATOM = 2 + NPREV;
 static constexpr double DEPOSITED = 4.0;    // added to the status of deposited atoms
 
@@ -49,9 +49,9 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     lubricate(nullptr), list(nullptr), deposit_time(nullptr), touched(nullptr), previous(nullptr),
     nmax_scratch(0), status(nullptr), resistance(nullptr), fext(nullptr), vterm(nullptr),
     cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr), cg_q(nullptr), vnew(nullptr),
-    disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false),
-    comm_mode(COMM_STATUS), comm_vec(nullptr), last_cg_iterations(0), last_cg_residual(0.0),
-    ncoupled_global(0), dt_next(0.0)
+    disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false), comm_mode(COMM_STATUS),
+    comm_vec(nullptr), last_cg_iterations(0), last_cg_residual(0.0), ncoupled_global(0),
+    dt_next(0.0)
 {
   time_integrate = 1;
   scalar_flag = 1;
@@ -83,13 +83,15 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
       dtmax = number("adapt dtmax", iarg + 3);
       if (!(xfrac > 0.0 && xfrac < 1.0))
         error->all(FLERR, "{} adapt xfrac must be in (0, 1), got {}", STYLE, arg[iarg + 1]);
-      if (!(dtmin > 0.0)) error->all(FLERR, "{} adapt dtmin must be > 0, got {}", STYLE, arg[iarg + 2]);
+      if (!(dtmin > 0.0))
+        error->all(FLERR, "{} adapt dtmin must be > 0, got {}", STYLE, arg[iarg + 2]);
       if (!(dtmax >= dtmin))
         error->all(FLERR, "{} adapt dtmax must be >= dtmin, got {}", STYLE, arg[iarg + 3]);
       adapt = true;
       iarg += 4;
     } else if (strcmp(key, "deposit") == 0) {
-      if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: deposit expects freeze or contact", cmd);
+      if (iarg + 1 >= narg)
+        error->all(FLERR, "Illegal {} command: deposit expects freeze or contact", cmd);
       if (strcmp(arg[iarg + 1], "freeze") == 0)
         deposit_mode = DEPOSIT_FREEZE;
       else if (strcmp(arg[iarg + 1], "contact") == 0)
@@ -99,11 +101,13 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
       iarg += 2;
     } else if (strcmp(key, "hmin") == 0) {
       deposit_gap = number(key, iarg + 1);
-      if (!(deposit_gap > 0.0)) error->all(FLERR, "{} hmin must be > 0, got {}", STYLE, arg[iarg + 1]);
+      if (!(deposit_gap > 0.0))
+        error->all(FLERR, "{} hmin must be > 0, got {}", STYLE, arg[iarg + 1]);
       iarg += 2;
     } else if (strcmp(key, "range") == 0) {
       range_factor = number(key, iarg + 1);
-      if (!(range_factor > 0.0)) error->all(FLERR, "{} range must be > 0, got {}", STYLE, arg[iarg + 1]);
+      if (!(range_factor > 0.0))
+        error->all(FLERR, "{} range must be > 0, got {}", STYLE, arg[iarg + 1]);
       iarg += 2;
     } else if (strcmp(key, "temperature") == 0) {
       temperature = number(key, iarg + 1);
@@ -141,7 +145,8 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
   if (comm->me == 0 && log_name != "none") {
     log_fp = fopen(log_name.c_str(), "a");
     if (!log_fp) error->one(FLERR, "{} cannot open deposition log {}", STYLE, log_name);
-    fputs("# time(s) id radius(m) x y z touched (atom id; -1..-6 electrode xlo xhi ylo yhi zlo zhi)\n",
+    fputs("# time(s) id radius(m) x y z touched (atom id; -1..-6 electrode xlo xhi ylo yhi zlo "
+          "zhi)\n",
           log_fp);
     fflush(log_fp);
   }
@@ -358,9 +363,9 @@ double FixEPDIntegrate::step_limit()
 
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
-    const double speed = std::max(sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
-                                  sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] +
-                                       vterm[i][2] * vterm[i][2]));
+    const double speed = std::max(
+        sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
+        sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] + vterm[i][2] * vterm[i][2]));
     limit = std::min(limit, epd::step_bound(xfrac, radius[i], speed));
     for (const FixEPDField::Wall &w : field->wall_list()) {
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
@@ -377,8 +382,8 @@ double FixEPDIntegrate::step_limit()
       }
       if (dx2 > 0.0 && df2 > 0.0) {
         const double stiffness = sqrt(df2 / dx2);
-        const double relax = std::max(steps[i].min_resistance() / stiffness,
-                                      sqrt(steps[i].mass / stiffness));
+        const double relax =
+            std::max(steps[i].min_resistance() / stiffness, sqrt(steps[i].mass / stiffness));
         limit = std::min(limit, xfrac * relax);
       }
     }

@@ -58,8 +58,8 @@ class FixEPDIntegrate : public Fix {
   bool adapt;
   double xfrac, dtmin, dtmax;
   DepositMode deposit_mode;
-  double deposit_gap;      // hmin of the deposition criterion
-  double range_factor;     // neighbours count for the step control when h <= range*max(Ri,Rj)
+  double deposit_gap;     // hmin of the deposition criterion
+  double range_factor;    // neighbours count for the step control when h <= range*max(Ri,Rj)
   double temperature;
   std::uint64_t seed;
   std::string log_name;
@@ -78,10 +78,10 @@ class FixEPDIntegrate : public Fix {
 
   // per-atom scratch of the current step (local + ghost)
   int nmax_scratch;
-  double *status;          // Status (+ 4 if deposited), forward-communicated
-  double **resistance;     // self-resistance A: xx yy zz xy xz yz
-  double **fext;           // explicit force + coupling to prescribed/frozen neighbours
-  double **vterm;          // terminal velocity A^-1 force, for the step control
+  double *status;         // Status (+ 4 if deposited), forward-communicated
+  double **resistance;    // self-resistance A: xx yy zz xy xz yz
+  double **fext;          // explicit force + coupling to prescribed/frozen neighbours
+  double **vterm;         // terminal velocity A^-1 force, for the step control
   double **cg_x, **cg_r, **cg_z, **cg_p, **cg_q;
   double **vnew, **disp, **half, **xmid;    // the step's new v, displacement, midpoint
   bool resistance_varies;    // walls or pair lubrication: resistances depend on position

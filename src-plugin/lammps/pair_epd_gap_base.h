@@ -28,10 +28,10 @@ class PairEPDGapBase : public Pair {
   void read_restart_settings(FILE *) override;
 
  protected:
-  std::string style;            // "Pair style epd/..." for messages
-  double cutoff_factor;         // interaction range in units of max(Ri, Rj)
-  double gap_floor;             // hmin
-  std::vector<double> maxrad;   // per-type maximum radius, refreshed by init_style()
+  std::string style;             // "Pair style epd/..." for messages
+  double cutoff_factor;          // interaction range in units of max(Ri, Rj)
+  double gap_floor;              // hmin
+  std::vector<double> maxrad;    // per-type maximum radius, refreshed by init_style()
 
   virtual void allocate();
   // Parses `cutoff` and `hmin` at arg[iarg]; returns the number of words used, 0 if not one.

@@ -47,8 +47,9 @@ void PairEPDLubricate::init_style()
 {
   PairEPDGapBase::init_style();
   if (!comm->ghost_velocity)
-    error->all(FLERR,
-               "Pair style epd/lubricate requires ghost atoms store velocity: use comm_modify vel yes");
+    error->all(
+        FLERR,
+        "Pair style epd/lubricate requires ghost atoms store velocity: use comm_modify vel yes");
   resistance_elsewhere = !modify->get_fix_by_style("^epd/integrate").empty();
   active.assign(atom->ntypes + 1, std::vector<char>(atom->ntypes + 1, 0));
 }

@@ -61,8 +61,10 @@ double PairEPDVdW::init_one(int i, int j)
   if (setflag[i][j] == 0) {
     // Combining rule for Hamaker constants of two materials across the same medium.
     if (hamaker[i][i] < 0.0 || hamaker[j][j] < 0.0)
-      error->all(FLERR, "Pair style epd/vdw cannot mix negative A_H for types {} {}: set "
-                 "pair_coeff {} {} explicitly", i, j, i, j);
+      error->all(FLERR,
+                 "Pair style epd/vdw cannot mix negative A_H for types {} {}: set "
+                 "pair_coeff {} {} explicitly",
+                 i, j, i, j);
     hamaker[i][j] = sqrt(hamaker[i][i] * hamaker[j][j]);
   }
   hamaker[j][i] = hamaker[i][j];

@@ -35,7 +35,10 @@ constexpr double eps0 = 8.8541878128e-12;
 constexpr double mu = 1e-3, eps_r = 78.0, zeta = 1e-3, efield = 100.0;
 constexpr double rho_p = 2500.0, rho_f = 1000.0, hamaker = 5e-20;
 
-double homogeneous_mass(double r) { return rho_p * 4.0 / 3.0 * pi * r * r * r; }
+double homogeneous_mass(double r)
+{
+  return rho_p * 4.0 / 3.0 * pi * r * r * r;
+}
 
 void test_single_particle()
 {
@@ -49,8 +52,8 @@ void test_single_particle()
   }
   check_close("Eq 3 v_inf at paper settings", epd::mobility(1e-6, eps_r, zeta, mu, 0.0) * efield,
               eps0 * eps_r * zeta * efield / mu, 1e-15);
-  check_close("Eq 3 v_inf ~ 6.9e-8 m/s", epd::mobility(1e-6, eps_r, zeta, mu, 0.0) * efield,
-              6.9e-8, 1e-2);
+  check_close("Eq 3 v_inf ~ 6.9e-8 m/s", epd::mobility(1e-6, eps_r, zeta, mu, 0.0) * efield, 6.9e-8,
+              1e-2);
 
   // Eq 6 / Eq 4: Henry factor (6 + kR)/(9 + kR); tends to Eq 7 for kR >> 1, to 2/3 for kR -> 0.
   const double r = 2e-6;
@@ -65,8 +68,7 @@ void test_single_particle()
                 epd::stokes_resistance(mu, r) * epd::mobility(r, eps_r, zeta, mu, kappa) * efield,
                 1e-14);
   }
-  check_close("Eq 6 -> Eq 7 at kR = 1e12",
-              epd::effective_charge(r, eps_r, zeta, 1e12 / r),
+  check_close("Eq 6 -> Eq 7 at kR = 1e12", epd::effective_charge(r, eps_r, zeta, 1e12 / r),
               epd::effective_charge(r, eps_r, zeta, 0.0), 1e-11);
 
   // Eq 25 / Table 2: tau0 = 2 (rho_p + rho_f/2) R^2 / (9 mu).
@@ -145,7 +147,7 @@ void test_pair_vdw()
       const double d = h * 1e-3;
       auto du = [&](double step) {
         return (vdw.energy(rr[0], rr[1], h + step) - vdw.energy(rr[0], rr[1], h - step)) /
-            (2 * step);
+               (2 * step);
       };
       const double deriv = (4 * du(d / 2) - du(d)) / 3;
       check_close("F = dU/dh Ri=" + std::to_string(rr[0]) + " Rj=" + std::to_string(rr[1]) +
@@ -159,8 +161,7 @@ void test_pair_vdw()
   check_close("Derjaguin limit of Eq 16", vdw.attraction(ri, rj, h), derjaguin, 1e-3);
   // Below the floor: constant force, energy continued linearly (F = dU/dh still holds).
   check_close("force floor", vdw.attraction(ri, rj, -1e-6), vdw.attraction(ri, rj, 4e-10), 0.0);
-  check_close("energy continuation",
-              vdw.energy(ri, rj, -1e-9),
+  check_close("energy continuation", vdw.energy(ri, rj, -1e-9),
               vdw.energy(ri, rj, 4e-10) - vdw.attraction(ri, rj, 4e-10) * (4e-10 + 1e-9), 1e-14);
   check_true("energy is negative (attractive)", vdw.energy(ri, rj, 1e-8) < 0.0);
 }
