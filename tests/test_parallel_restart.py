@@ -118,16 +118,20 @@ VDW = dict(cutoff=0.9, hmin=6e-10, shift=True)
 A_EXPLICIT = {(1, 2): 8.1e-20, (2, 3): 4.4e-20}
 
 
-def hybrid_pair_commands():
-    lines = [f"pair_style hybrid/overlay epd/lubricate {fmt(LUB['mu'])} cutoff {fmt(LUB['cutoff'])}"
-             f" hmin {fmt(LUB['hmin'])} epd/vdw cutoff {fmt(VDW['cutoff'])} hmin {fmt(VDW['hmin'])}",
-             "pair_coeff * * epd/lubricate"]
+def hybrid_pair_coeffs():
+    """pair_style hybrid/overlay cannot mix across sub-styles: every I,J is set explicitly."""
+    lines = ["pair_coeff * * epd/lubricate"]
     A = hamaker_matrix(A_EXPLICIT)
     for i in range(1, 4):
         for j in range(i, 4):
             lines.append(f"pair_coeff {i} {j} epd/vdw {fmt(A[i, j])}")
-    lines.append("pair_modify shift yes")
     return "\n".join(lines) + "\n"
+
+
+def hybrid_pair_commands():
+    return (f"pair_style hybrid/overlay epd/lubricate {fmt(LUB['mu'])} cutoff {fmt(LUB['cutoff'])}"
+            f" hmin {fmt(LUB['hmin'])} epd/vdw cutoff {fmt(VDW['cutoff'])} hmin {fmt(VDW['hmin'])}\n"
+            + hybrid_pair_coeffs() + "pair_modify shift yes\n")
 
 
 def write_dense(workdir, cfg):
@@ -249,8 +253,8 @@ def test_dynamics_one_vs_two_ranks(tmp_path, newton):
     granular + epd/lubricate + epd/vdw + fix epd/field (walls xlo/xhi, gravity, buoyancy, added
     mass): 1 and 2 MPI ranks agree. Norms: positions |dx_i| <= 1e-10 max_k |x_k(t) - x_k(0)|
     + 4 ulp(x_i) (relative to the largest displacement: the coordinates themselves are 1e4
-    times larger); velocities |dv_i| <= 1e-10 max_k |v_k|; f_field[1..13] to 1e-10 relative
-    (of the sum of magnitudes) and [13] exactly."""
+    times larger); velocities |dv_i| <= 1e-10 max_k |v_k|; f_field[1..12] to 1e-10 of the
+    sum of the magnitudes of their parts, f_field[13] exactly."""
     cfg = dense_configuration(seed=4002, n=180, vscale=1e-2)
     steps, dt = 300, 1e-10
     out = {}
@@ -328,7 +332,8 @@ def restart_reference(style, cfg, fr):
 @pytest.mark.parametrize("style", list(RESTART_STYLES))
 def test_restart_keeps_settings(tmp_path, style, newton):
     """write_restart / read_restart: the pair style and its coefficients come from the restart
-    file (mu, cutoff, hmin, per-pair and mixed A_H, shift; all non-default), the fix is
+    file (mu, cutoff, hmin, per-pair and mixed A_H, shift; all non-default; for hybrid/overlay
+    only the sub-style settings, LAMMPS does not store hybrid coefficients), the fix is
     re-specified; `run 0` after read_restart gives per-atom forces within 1e-14 S_i of the
     original and per-atom energies within 1e-14 relative. The original run equals the
     reference with these settings (1e-10 S_i), and the reference with any one setting at its
@@ -345,9 +350,13 @@ def test_restart_keeps_settings(tmp_path, style, newton):
               + DUMP.format(extra="c_pe") + THERMO.format(cols="pe") + "run 0\n"
               + "write_restart ../state.restart\n")
     run_lammps(deck_a, a)
+    # LAMMPS's pair hybrid stores only its sub-styles' settings (mu, cutoff, hmin, shift) in a
+    # restart file, not their coefficients (PairHybrid::write_restart): those are re-issued
+    # for the hybrid case; the plain styles restore their coefficients from the file.
     deck_b = ((f"newton {newton}\n" if newton == "off" else "")
               + "read_restart ../state.restart\n"
-              "comm_modify vel yes\nneighbor 1.0e-6 bin\nneigh_modify every 1 delay 0 check yes\n"
+              + (hybrid_pair_coeffs() if style == "hybrid" else "")
+              + "comm_modify vel yes\nneighbor 1.0e-6 bin\nneigh_modify every 1 delay 0 check yes\n"
               + RESTART_FIX + extra + DUMP.format(extra="c_pe") + THERMO.format(cols="pe")
               + "run 0\n")
     res_b = run_lammps(deck_b, b)
@@ -365,7 +374,7 @@ def test_restart_keeps_settings(tmp_path, style, newton):
     if style != "lub":
         assert np.all(np.abs(fa["c_pe"] - pr.eatom) <= 1e-10 * np.abs(pr.eatom) + 1e-25)
         assert np.any(np.abs(pr.eatom) > 0)
-    # sensitivity: every setting matters at the 1e-10 level for this configuration
+    # sensitivity: each setting at its default would change some force by > 1e-8 S_i
     base_lub = LUB if style in ("hybrid", "lub") else None
     variants = []
     if base_lub:
@@ -389,11 +398,12 @@ def test_restart_keeps_settings(tmp_path, style, newton):
                     vdw.update(vdw_v)
         alt = dense_pair_reference(x, v, R, types, lub=lub, vdw=vdw)
         diff = np.linalg.norm(alt.force - pr.force, axis=1)
-        assert np.max(diff / scale) > 1e-6, (lub_v, vdw_v)
+        assert np.max(diff / scale) > 1e-8, (lub_v, vdw_v)  # >> the 1e-10 tolerance
     if style != "lub":
-        # shift: energies with and without shift differ
+        # shift: energies with and without shift differ by >> their tolerance
         noshift = dense_pair_reference(x, v, R, types, vdw=dict(A=A0, **dict(VDW, shift=False)))
-        assert np.max(np.abs(noshift.eatom - pr.eatom) / np.abs(pr.eatom).max()) > 1e-6
+        etol = 1e-10 * np.abs(pr.eatom) + 1e-25
+        assert np.max(np.abs(noshift.eatom - pr.eatom) / etol) > 100
     assert res_b.returncode == 0
 
 
