@@ -29,6 +29,11 @@ option(EPD_BUILD_PLUGIN "Build the LAMMPS plugin (off: only the physics core tes
 add_library(epd_core INTERFACE)
 target_include_directories(epd_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/core)
 
+# C interface of the core for the Python tools (ctypes)
+add_library(epdcore SHARED src-plugin/core/epd_core_capi.cpp)
+target_link_libraries(epdcore PRIVATE epd_core)
+set_target_properties(epdcore PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
 enable_testing()
 add_executable(epd_core_tests src-plugin/core/tests/test_epd_core.cpp)
 target_link_libraries(epd_core_tests PRIVATE epd_core)

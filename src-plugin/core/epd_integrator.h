@@ -85,11 +85,17 @@ struct ExponentialStep {
     }
   }
 
-  // Prepares the operator for a step of length step (s).
+  // Prepares the operator for a step of length step (s). A zero mass is the overdamped limit.
   void set_step(double step)
   {
     dt = step;
     for (int k = 0; k < 3; k++) {
+      if (mass == 0.0) {
+        onem[k] = 1.0;
+        decay[k] = 0.0;
+        relax[k] = 0.0;
+        continue;
+      }
       const double tau = mass / w[k];
       const double one_minus = -std::expm1(-dt / tau);
       onem[k] = one_minus;
@@ -164,11 +170,17 @@ struct ExponentialStep {
   {
     double dve[3], dxe[3];
     for (int k = 0; k < 3; k++) {
+      const double diff = kT / w[k];
+      if (mass == 0.0) {
+        // Overdamped (no inertia): Brownian displacement only, shown in v as a mean velocity.
+        dxe[k] = std::sqrt(2.0 * diff * dt) * n2[k];
+        dve[k] = dxe[k] / dt;
+        continue;
+      }
       const double tau = mass / w[k];
       const double a = dt / tau;
       const double one_minus = onem[k];
       const double var_v = kT / mass * (-std::expm1(-2.0 * a));
-      const double diff = kT / w[k];
       double var_x = diff * tau * (2.0 * a - 3.0 + 4.0 * decay[k] - decay[k] * decay[k]);
       if (a < 1e-3) var_x = diff * tau * (2.0 / 3.0) * a * a * a * (1.0 - 0.75 * a);
       const double cov = diff * one_minus * one_minus;

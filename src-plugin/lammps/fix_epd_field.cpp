@@ -18,7 +18,8 @@ using namespace FixConst;
 static const char *const STYLE = "Fix epd/field";
 
 FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), sums_current(false), resistances_elsewhere(false)
+    Fix(lmp, narg, arg), sums_current(false), resistances_elsewhere(false),
+    wall_lubrication_on(true)
 {
   vector_flag = 1;
   size_vector = NSUM;
@@ -88,6 +89,11 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
                    "xyz"[w.dim]);
       walls.push_back(w);
       iarg += 3;
+    } else if (strcmp(key, "wall_lubrication") == 0) {
+      if (iarg + 1 >= narg)
+        error->all(FLERR, "Illegal fix epd/field command: wall_lubrication expects yes or no");
+      wall_lubrication_on = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
+      iarg += 2;
     } else if (strcmp(key, "wall_cutoff") == 0) {
       wall_lub.cutoff_factor = number(key, iarg + 1);
       if (!(wall_lub.cutoff_factor > 0.0))
@@ -170,7 +176,7 @@ void FixEPDField::post_force(int /*vflag*/)
     bool near_wall = false;
     for (const Wall &w : walls) {
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
-      if (!wall_lub.acts(radius[i], gap)) continue;
+      if (!wall_lubrication_on || !wall_lub.acts(radius[i], gap)) continue;
       near_wall = true;
       wall_force[w.dim] -= wall_lub.resistance(radius[i], gap) * v[i][w.dim];
     }

@@ -38,6 +38,7 @@ class FixEPDField : public Fix {
   const epd::FieldParameters &field_parameters() const { return params; }
   const epd::WallLubrication &wall_lubrication() const { return wall_lub; }
   const std::vector<Wall> &wall_list() const { return walls; }
+  bool wall_lubrication_enabled() const { return wall_lubrication_on; }
 
  protected:
   epd::FieldParameters params;
@@ -50,6 +51,7 @@ class FixEPDField : public Fix {
   // With fix epd/integrate the resistances and the inertia are integrated there: this fix then
   // adds only the field and gravity forces (and reports drag and wall forces of the current v).
   bool resistances_elsewhere;
+  bool wall_lubrication_on;    // `wall_lubrication no` keeps the electrode, drops Eq 19
 };
 
 }    // namespace LAMMPS_NS

@@ -45,13 +45,13 @@ inline bool is_deposited(double status)
 FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), adapt(false), xfrac(0.1), dtmin(0.0), dtmax(0.0),
     deposit_mode(DEPOSIT_CONTACT), deposit_gap(epd::kDefaultGapFloor), range_factor(1.0),
-    temperature(0.0), seed(0), log_fp(nullptr), cg_tol(1e-14), cg_maxiter(500), field(nullptr),
-    lubricate(nullptr), list(nullptr), deposit_time(nullptr), touched(nullptr), previous(nullptr),
-    nmax_scratch(0), status(nullptr), resistance(nullptr), fext(nullptr), vterm(nullptr),
-    cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr), cg_q(nullptr), vnew(nullptr),
-    disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false), comm_mode(COMM_STATUS),
-    comm_vec(nullptr), last_cg_iterations(0), last_cg_residual(0.0), ncoupled_global(0),
-    dt_next(0.0)
+    inertia(true), temperature(0.0), seed(0), log_fp(nullptr), cg_tol(1e-14), cg_maxiter(500),
+    field(nullptr), lubricate(nullptr), list(nullptr), deposit_time(nullptr), touched(nullptr),
+    previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr), fext(nullptr),
+    vterm(nullptr), cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr), cg_q(nullptr),
+    vnew(nullptr), disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false),
+    comm_mode(COMM_STATUS), comm_vec(nullptr), last_cg_iterations(0), last_cg_residual(0.0),
+    ncoupled_global(0), dt_next(0.0)
 {
   time_integrate = 1;
   scalar_flag = 1;
@@ -124,6 +124,10 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     } else if (strcmp(key, "log") == 0) {
       if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: log expects a file name", cmd);
       log_name = arg[iarg + 1];
+      iarg += 2;
+    } else if (strcmp(key, "inertia") == 0) {
+      if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: inertia expects yes or no", cmd);
+      inertia = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
       iarg += 2;
     } else if (strcmp(key, "cg_tol") == 0) {
       cg_tol = number(key, iarg + 1);
@@ -203,7 +207,8 @@ void FixEPDIntegrate::init()
 
   list = nullptr;
   if (force->pair) neighbor->add_request(this, NeighConst::REQ_FULL);
-  resistance_varies = !field->wall_list().empty() || lubricate != nullptr;
+  resistance_varies = (!field->wall_list().empty() && field->wall_lubrication_enabled()) ||
+                      lubricate != nullptr;
   dt_next = update->dt;
 }
 
@@ -289,7 +294,8 @@ void FixEPDIntegrate::assemble(double **x, bool refresh_status)
     }
     for (const FixEPDField::Wall &w : field->wall_list()) {
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
-      if (wall.acts(radius[i], gap)) resistance[i][w.dim] += wall.resistance(radius[i], gap);
+      if (field->wall_lubrication_enabled() && wall.acts(radius[i], gap))
+        resistance[i][w.dim] += wall.resistance(radius[i], gap);
     }
   }
 
@@ -338,8 +344,8 @@ void FixEPDIntegrate::assemble(double **x, bool refresh_status)
     }
     const double *a = resistance[i];
     const double a3[3][3] = {{a[0], a[3], a[4]}, {a[3], a[1], a[5]}, {a[4], a[5], a[2]}};
-    const double inertia = rmass[i] + epd::added_mass(radius[i], fp.fluid_density);
-    steps[i] = epd::ExponentialStep(a3, inertia);
+    const double mass = inertia ? rmass[i] + epd::added_mass(radius[i], fp.fluid_density) : 0.0;
+    steps[i] = epd::ExponentialStep(a3, mass);
     steps[i].terminal(fext[i], vterm[i]);
   }
 }
@@ -573,8 +579,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     for (int d = 0; d < 3; d++) x[i][d] += dxi[d];
 
     if (omega && torque && !(deposit_mode == DEPOSIT_FREEZE && deposit_time[i] >= 0.0)) {
-      const double inertia = 0.4 * rmass[i] * radius[i] * radius[i];
-      for (int d = 0; d < 3; d++) omega[i][d] += dt * torque[i][d] / inertia;
+      const double moment = 0.4 * rmass[i] * radius[i] * radius[i];
+      for (int d = 0; d < 3; d++) omega[i][d] += dt * torque[i][d] / moment;
     } else if (omega) {
       for (int d = 0; d < 3; d++) omega[i][d] = 0.0;
     }

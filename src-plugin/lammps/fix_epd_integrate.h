@@ -60,6 +60,7 @@ class FixEPDIntegrate : public Fix {
   DepositMode deposit_mode;
   double deposit_gap;     // hmin of the deposition criterion
   double range_factor;    // neighbours count for the step control when h <= range*max(Ri,Rj)
+  bool inertia;    // false: overdamped, v = A^-1 G (the ablation without inertia)
   double temperature;
   std::uint64_t seed;
   std::string log_name;

@@ -1,8 +1,9 @@
 """`epd`: the project's command line.
 
-  epd demo [--workdir DIR]      run inputs/in.demo and print a summary (the README's main job)
+  epd demo [--workdir DIR]      run inputs/in.demo and print a summary
   epd run DECK [-n N] [-- ...]  run any deck with the project's LAMMPS (and mpiexec for -n > 1)
   epd info                      where the plugin, the LAMMPS binary and the decks are
+  epd plan | analyze | report | ablate ...   see `epd COMMAND --help`
 """
 
 from __future__ import annotations
@@ -13,7 +14,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import importlib
+
 from . import plugin
+
+# Subcommands living in modules of their own: each module has register(subparsers), which adds
+# its parser and sets `func`.
+MODULE_COMMANDS = ("plan", "analyze", "report", "ablate", "paper")
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -90,6 +97,15 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("info", help="show where the plugin and the decks are")
     p.set_defaults(func=cmd_info)
+
+    for name in MODULE_COMMANDS:
+        try:
+            module = importlib.import_module(f".{name}", __package__)
+        except ModuleNotFoundError as err:
+            if err.name != f"{__package__}.{name}":
+                raise
+            continue
+        module.register(sub)
 
     args = parser.parse_args(argv)
     return args.func(args)
