@@ -2,6 +2,8 @@
 // Prints one line per check and a closing "N passed, N failed" line; exit code 1 on failure.
 
 #include "epd_physics.h"
+#include "epd_integrator.h"
+#include "epd_scales.h"
 
 #include <cmath>
 #include <cstdio>
@@ -181,6 +183,90 @@ void test_wall_lubrication()
   check_close("wall floor", wall.resistance(r, -r), wall.resistance(r, 4e-10), 0.0);
 }
 
+void test_scales()
+{
+  const epd::SceneParameters p;    // the paper's section 2.3 settings
+  const double r = 1e-6, h = 1e-8, kappa = 1e9;
+  const double e0 = eps0 * eps_r * zeta * efield;
+  check_close("xi1 = 1", epd::xi1_field(p, r), 1.0, 1e-14);
+  check_close("xi2 Table 1", epd::xi2_double_layer_yukawa(p, r, kappa, h),
+              3 * zeta * std::exp(-kappa * h) / (2 * efield * kappa * r * (h + 2 * r)), 1e-14);
+  check_close("xi3 = Eq 10 / drag = 16 A R^5/(9 pi ...)", epd::xi3_van_der_waals(p, r, h),
+              16 * hamaker * std::pow(r, 5) /
+                  (9 * pi * e0 * h * h * std::pow(h + 4 * r, 2) * std::pow(h + 2 * r, 3)),
+              1e-13);
+  check_close("xi4 = R/4h", epd::xi4_lubrication(r, h), r / (4 * h), 1e-14);
+  check_close("xi5 Table 1", epd::xi5_gravity(p, r), 2 * r * r * 9.81 * (rho_p - rho_f) / (9 * e0),
+              1e-14);
+  check_close("xi5 = 47 at 1 um", epd::xi5_gravity(p, r), 47.3, 2e-3);
+  check_close("xi6 Eq 14", epd::xi6_double_layer_coulomb(p, r, h),
+              3 * r * zeta / (2 * efield * std::pow(h + 2 * r, 2)), 1e-14);
+  check_close("Peclet ~ 0.32 at 1 um", epd::brownian_peclet(p, r),
+              e0 / mu * r * 6 * pi * mu * r / (1.380649e-23 * 298.15), 1e-14);
+}
+
+void test_exponential_step()
+{
+  // Free particle (diagonal A), constant force: Eq 24 for any step.
+  const double r = 1e-6, m = 4.0 / 3.0 * pi * r * r * r * (rho_p + rho_f / 2);
+  const double gamma = 6 * pi * mu * r, tau = m / gamma, force = 1e-14;
+  const double a[3][3] = {{gamma, 0, 0}, {0, gamma, 0}, {0, 0, gamma}};
+  for (double step : {1e-2, 1.0, 1e2}) {
+    epd::ExponentialStep es(a, m);
+    es.set_step(step * tau);
+    double v[3] = {0, 0, 0}, x = 0.0, dx[3];
+    const double g[3] = {force, 0, 0};
+    for (int n = 0; n < 50; n++) {
+      es.advance(g, v, dx);
+      x += dx[0];
+    }
+    const double t = 50 * step * tau, vinf = force / gamma;
+    check_close("Eq 24 v, dt/tau0=" + std::to_string(step), v[0], vinf * (1 - std::exp(-t / tau)),
+                1e-12);
+    check_close("Eq 24 x, dt/tau0=" + std::to_string(step), x,
+                vinf * (t - tau * (1 - std::exp(-t / tau))), 1e-12);
+  }
+  // A rotated (non-diagonal) resistance gives the same as the diagonal one in its eigenbasis.
+  const double c = std::cos(0.3), s = std::sin(0.3);
+  const double w0 = gamma, w1 = 50 * gamma;
+  const double rot[3][3] = {{c * c * w0 + s * s * w1, c * s * (w0 - w1), 0},
+                            {c * s * (w0 - w1), s * s * w0 + c * c * w1, 0},
+                            {0, 0, gamma}};
+  epd::ExponentialStep es(rot, m);
+  es.set_step(3 * tau);
+  const double g[3] = {force * c, force * s, 0};    // along the first eigenvector
+  double v[3] = {0, 0, 0}, dx[3];
+  es.advance(g, v, dx);
+  check_close("rotated A: speed along eigenvector", std::hypot(v[0], v[1]),
+              force / w0 * (1 - std::exp(-3.0)), 1e-12);
+  check_close("rotated A: direction kept", v[1] / v[0], s / c, 1e-12);
+  // Overdamped limit (zero mass): v = A^-1 g at once.
+  epd::ExponentialStep od(a, 0.0);
+  od.set_step(1e-9);
+  double v2[3] = {1, 1, 1}, dx2[3];
+  const double g2[3] = {force, 0, 0};
+  od.advance(g2, v2, dx2);
+  check_close("overdamped v = F/gamma", v2[0], force / gamma, 1e-15);
+  check_close("overdamped dx = v dt", dx2[0], force / gamma * 1e-9, 1e-15);
+  // Counter-based normals: reproducible, roughly standard.
+  double sum = 0, sum2 = 0;
+  const int n = 200000;
+  for (int k = 0; k < n; k++) {
+    double z[6];
+    epd::counter_normals6(42, k, 7, z);
+    for (double zz : z) {
+      sum += zz;
+      sum2 += zz * zz;
+    }
+  }
+  check_true("normals mean ~ 0", std::fabs(sum / (6.0 * n)) < 5e-3);
+  check_close("normals variance ~ 1", sum2 / (6.0 * n), 1.0, 5e-3);
+  double z1[6], z2[6];
+  epd::counter_normals6(42, 3, 9, z1);
+  epd::counter_normals6(42, 3, 9, z2);
+  check_true("normals reproducible", z1[0] == z2[0] && z1[5] == z2[5]);
+}
+
 }    // namespace
 
 int main()
@@ -189,6 +275,8 @@ int main()
   test_pair_lubrication();
   test_pair_vdw();
   test_wall_lubrication();
+  test_scales();
+  test_exponential_step();
   std::printf("%d passed, %d failed\n", passed, failed);
   return failed == 0 ? 0 : 1;
 }
