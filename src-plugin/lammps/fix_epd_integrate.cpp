@@ -51,13 +51,13 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     vterm(nullptr), cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr), cg_q(nullptr),
     vnew(nullptr), disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false),
     comm_mode(COMM_STATUS), comm_vec(nullptr), last_cg_iterations(0), last_cg_residual(0.0),
-    ncoupled_global(0), dt_next(0.0)
+    ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0)
 {
   time_integrate = 1;
   scalar_flag = 1;
   extscalar = 0;
   vector_flag = 1;
-  size_vector = 4;
+  size_vector = 6;
   extvector = 0;
   global_freq = 1;
   peratom_flag = 1;
@@ -363,21 +363,51 @@ double FixEPDIntegrate::step_limit()
   double **f = atom->f;
   const double *radius = atom->radius;
   const int nlocal = atom->nlocal;
+  const tagint *tag = atom->tag;
   double limit = HUGE_VAL;
+  limit_tag = 0;
+  limit_kind = 0;
+  auto consider = [&](double bound, tagint who, int kind) {
+    if (bound < limit) {
+      limit = bound;
+      limit_tag = who;
+      limit_kind = kind;
+    }
+  };
 
   forward_vec3(vterm);
+
+  // Terminal velocities for the speed bound: along the normal of a pair held together by
+  // hold_free_contacts() a particle moves with its partner, whatever the attraction between them.
+  double **vfree = cg_z;
+  for (int i = 0; i < nlocal; i++) {
+    for (int d = 0; d < 3; d++) vfree[i][d] = vterm[i][d];
+    if (deposit_mode != DEPOSIT_FREEZE || !list || !is_free(status[i])) continue;
+    const int *jlist = list->firstneigh[i];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      if (!is_free(status[j])) continue;
+      double n[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      const double r = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      if (r == 0.0 || r - radius[i] - radius[j] > (1.0 + xfrac) * deposit_gap) continue;
+      for (double &c : n) c /= r;
+      const double excess = (vfree[i][0] - v[j][0]) * n[0] + (vfree[i][1] - v[j][1]) * n[1] +
+                            (vfree[i][2] - v[j][2]) * n[2];
+      for (int d = 0; d < 3; d++) vfree[i][d] -= excess * n[d];
+    }
+  }
 
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
     const double speed = std::max(
         sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
-        sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] + vterm[i][2] * vterm[i][2]));
-    limit = std::min(limit, epd::step_bound(xfrac, radius[i], speed));
+        sqrt(vfree[i][0] * vfree[i][0] + vfree[i][1] * vfree[i][1] + vfree[i][2] * vfree[i][2]));
+    consider(epd::step_bound(xfrac, radius[i], speed), tag[i], LIMIT_RADIUS);
     for (const FixEPDField::Wall &w : field->wall_list()) {
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
       if (gap <= 0.0) continue;
       const double closing = std::max({0.0, -w.side * v[i][w.dim], -w.side * vterm[i][w.dim]});
-      limit = std::min(limit, epd::step_bound(xfrac, gap, closing));
+      consider(epd::step_bound(xfrac, gap, closing), tag[i], LIMIT_WALL);
     }
     const double *prev = previous[i];
     if (prev[6] > 0.0) {
@@ -387,10 +417,18 @@ double FixEPDIntegrate::step_limit()
         df2 += (f[i][d] - prev[3 + d]) * (f[i][d] - prev[3 + d]);
       }
       if (dx2 > 0.0 && df2 > 0.0) {
+        // Secant stiffness of the explicit forces and the resistance along the direction in
+        // which they changed (a stiff contact along a lubricated normal relaxes slowly).
         const double stiffness = sqrt(df2 / dx2);
-        const double relax =
-            std::max(steps[i].min_resistance() / stiffness, sqrt(steps[i].mass / stiffness));
-        limit = std::min(limit, xfrac * relax);
+        double df[3];
+        for (int d = 0; d < 3; d++) df[d] = f[i][d] - prev[3 + d];
+        const double *a = resistance[i];
+        const double adf[3] = {a[0] * df[0] + a[3] * df[1] + a[4] * df[2],
+                               a[3] * df[0] + a[1] * df[1] + a[5] * df[2],
+                               a[4] * df[0] + a[5] * df[1] + a[2] * df[2]};
+        const double along = (df[0] * adf[0] + df[1] * adf[1] + df[2] * adf[2]) / df2;
+        const double relax = std::max(along / stiffness, sqrt(steps[i].mass / stiffness));
+        consider(xfrac * relax, tag[i], LIMIT_STIFFNESS);
       }
     }
   }
@@ -406,12 +444,16 @@ double FixEPDIntegrate::step_limit()
         const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
         const double gap = r - radius[i] - radius[j];
         if (r == 0.0 || gap <= 0.0 || gap > range_factor * std::max(radius[i], radius[j])) continue;
+        // Two free particles held at hmin by hold_free_contacts() need no resolving.
+        if (deposit_mode == DEPOSIT_FREEZE && is_free(status[j]) &&
+            gap <= (1.0 + xfrac) * deposit_gap)
+          continue;
         double now = 0.0, terminal = 0.0;
         for (int d = 0; d < 3; d++) {
           now += (v[i][d] - v[j][d]) * del[d] / r;
           terminal += (vterm[i][d] - vterm[j][d]) * del[d] / r;
         }
-        limit = std::min(limit, epd::step_bound(xfrac, gap, std::max({0.0, -now, -terminal})));
+        consider(epd::step_bound(xfrac, gap, std::max({0.0, -now, -terminal})), tag[i], LIMIT_PAIR);
       }
     }
   }
@@ -423,6 +465,14 @@ void FixEPDIntegrate::choose_dt()
   const double local = step_limit();
   double global = HUGE_VAL;
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MIN, world);
+  // Which atom and which constraint set the step (lowest id among ties), for the output.
+  double who[2] = {HUGE_VAL, 0.0}, whoall[2];
+  if (local == global && limit_tag > 0) who[0] = (double) limit_tag;
+  MPI_Allreduce(who, whoall, 1, MPI_DOUBLE, MPI_MIN, world);
+  who[1] = (who[0] == whoall[0]) ? limit_kind : 0.0;
+  MPI_Allreduce(&who[1], &whoall[1], 1, MPI_DOUBLE, MPI_MAX, world);
+  limit_tag = (whoall[0] < HUGE_VAL) ? (tagint) whoall[0] : 0;
+  limit_kind = (int) whoall[1];
   const double dt = std::min(dtmax, std::max(dtmin, global));
   dt_next = dt;
   if (dt == update->dt) return;
@@ -525,6 +575,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     }
   }
 
+  if (deposit_mode == DEPOSIT_FREEZE) hold_free_contacts(dt);
+
   // Deposition events: the first time within the step at which the gap to an electrode or to a
   // deposited atom reaches hmin (linear in the step's displacement).
   for (int i = 0; i < nlocal; i++) {
@@ -586,6 +638,59 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     }
   }
   record_events(events);
+}
+
+/* ----------------------------------------------------------------------------------------------
+   With deposit freeze, two free particles that meet stick without overlapping: the step's
+   displacements are projected so that no free-free gap ends below hmin (simultaneous Jacobi
+   sweeps, the correction shared in inverse proportion to the Stokes resistance), and the
+   velocities follow the projection. Their approach is then not resolved by tiny steps and the
+   stiff contact force never acts; the pair drifts on together.
+------------------------------------------------------------------------------------------------- */
+
+void FixEPDIntegrate::hold_free_contacts(double dt)
+{
+  if (!list) return;
+  double **x = atom->x;
+  double **v = atom->v;
+  const double *radius = atom->radius;
+  const int nlocal = atom->nlocal;
+  for (int sweep = 0; sweep < 50; sweep++) {
+    forward_vec3(disp);
+    int active = 0;
+    for (int i = 0; i < nlocal; i++) {
+      for (int d = 0; d < 3; d++) half[i][d] = 0.0;
+      if (!is_free(status[i])) continue;
+      const int *jlist = list->firstneigh[i];
+      for (int jj = 0; jj < list->numneigh[i]; jj++) {
+        const int j = jlist[jj] & NEIGHMASK;
+        if (!is_free(status[j])) continue;
+        // The gap at the end of the step, linear in the displacements along the current line
+        // of centres: a large step cannot carry one particle through the other.
+        double n[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+        const double r = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+        if (r == 0.0 || r - radius[i] - radius[j] > range_factor * std::max(radius[i], radius[j]))
+          continue;
+        for (double &c : n) c /= r;
+        double closing = 0.0;
+        for (int d = 0; d < 3; d++) closing += (disp[i][d] - disp[j][d]) * n[d];
+        const double deficit = deposit_gap - (r - radius[i] - radius[j] + closing);
+        if (deficit <= 0.0) continue;
+        // 1e-9 slack so that round-off does not keep a held pair active forever.
+        const double share = (1.0 + 1e-9) * deficit * radius[j] / (radius[i] + radius[j]);
+        for (int d = 0; d < 3; d++) half[i][d] += share * n[d];
+        active = 1;
+      }
+    }
+    for (int i = 0; i < nlocal; i++)
+      for (int d = 0; d < 3; d++) {
+        disp[i][d] += half[i][d];
+        v[i][d] += half[i][d] / dt;
+      }
+    int any = 0;
+    MPI_Allreduce(&active, &any, 1, MPI_INT, MPI_MAX, world);
+    if (!any) break;
+  }
 }
 
 // New velocities (vout) and displacements (dx) of the free atoms for the assembled system.
@@ -783,8 +888,12 @@ double FixEPDIntegrate::compute_vector(int n)
       return last_cg_iterations;
     case 2:
       return last_cg_residual;
-    default:
+    case 3:
       return (double) ncoupled_global;
+    case 4:
+      return (double) limit_tag;
+    default:
+      return (double) limit_kind;
   }
 }
 

@@ -60,7 +60,7 @@ class FixEPDIntegrate : public Fix {
   DepositMode deposit_mode;
   double deposit_gap;     // hmin of the deposition criterion
   double range_factor;    // neighbours count for the step control when h <= range*max(Ri,Rj)
-  bool inertia;    // false: overdamped, v = A^-1 G (the ablation without inertia)
+  bool inertia;           // false: overdamped, v = A^-1 G (the ablation without inertia)
   double temperature;
   std::uint64_t seed;
   std::string log_name;
@@ -105,10 +105,14 @@ class FixEPDIntegrate : public Fix {
   double last_cg_residual;
   bigint ncoupled_global;
   double dt_next;
+  tagint limit_tag;    // atom whose constraint set the last adaptive step
+  int limit_kind;      // which constraint: see LimitKind
+  enum LimitKind { LIMIT_NONE, LIMIT_RADIUS, LIMIT_WALL, LIMIT_PAIR, LIMIT_STIFFNESS };
 
   void grow_scratch();
   void assemble(double **x, bool refresh_status);
   void advance_free(double dt, double **vout, double **dx);
+  void hold_free_contacts(double dt);
   double step_limit();
   void choose_dt();
   void solve_coupled(double dt);
