@@ -27,7 +27,8 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 static const char *const STYLE = "Fix epd/integrate";
-static constexpr int NPREV = 7;    // previous x (3), previous explicit f (3), set flag
+// previous x (3), previous explicit f (3), set flag, last secant stiffness and resistance along it
+static constexpr int NPREV = 9;
 static constexpr int NPERATOM = 2 + NPREV;
 static constexpr double DEPOSITED = 4.0;    // added to the status of deposited atoms
 
@@ -51,13 +52,14 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     vterm(nullptr), cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr), cg_q(nullptr),
     vnew(nullptr), disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false),
     comm_mode(COMM_STATUS), comm_vec(nullptr), last_cg_iterations(0), last_cg_residual(0.0),
-    ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0)
+    ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0), max_move(0.0),
+    max_move_user(0.0), last_clamped(0)
 {
   time_integrate = 1;
   scalar_flag = 1;
   extscalar = 0;
   vector_flag = 1;
-  size_vector = 6;
+  size_vector = 7;
   extvector = 0;
   global_freq = 1;
   peratom_flag = 1;
@@ -128,6 +130,11 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     } else if (strcmp(key, "inertia") == 0) {
       if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: inertia expects yes or no", cmd);
       inertia = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
+      iarg += 2;
+    } else if (strcmp(key, "max_move") == 0) {
+      max_move_user = number(key, iarg + 1);
+      if (!(max_move_user > 0.0))
+        error->all(FLERR, "{} max_move must be > 0, got {}", STYLE, arg[iarg + 1]);
       iarg += 2;
     } else if (strcmp(key, "cg_tol") == 0) {
       cg_tol = number(key, iarg + 1);
@@ -205,8 +212,8 @@ void FixEPDIntegrate::init()
   if (!comm->ghost_velocity)
     error->all(FLERR, "{} requires ghost atoms store velocity: use comm_modify vel yes", STYLE);
 
-  list = nullptr;
   if (force->pair) neighbor->add_request(this, NeighConst::REQ_FULL);
+  max_move = (max_move_user > 0.0) ? max_move_user : 0.5 * neighbor->skin;
   resistance_varies = (!field->wall_list().empty() && field->wall_lubrication_enabled()) ||
                       lubricate != nullptr;
   dt_next = update->dt;
@@ -334,6 +341,7 @@ void FixEPDIntegrate::assemble(double **x, bool refresh_status)
   }
   bigint ncoupled = couplings.size();
   MPI_Allreduce(&ncoupled, &ncoupled_global, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  ncoupled_global /= 2;    // the full list holds each pair twice
 
   steps.resize(nlocal);
   for (int i = 0; i < nlocal; i++) {
@@ -356,7 +364,7 @@ void FixEPDIntegrate::assemble(double **x, bool refresh_status)
    explicit forces (secant estimate from the last step).
 ------------------------------------------------------------------------------------------------- */
 
-double FixEPDIntegrate::step_limit()
+double FixEPDIntegrate::step_limit(bool at_run_start)
 {
   double **x = atom->x;
   double **v = atom->v;
@@ -386,7 +394,7 @@ double FixEPDIntegrate::step_limit()
     const int *jlist = list->firstneigh[i];
     for (int jj = 0; jj < list->numneigh[i]; jj++) {
       const int j = jlist[jj] & NEIGHMASK;
-      if (!is_free(status[j])) continue;
+      if (is_deposited(status[j])) continue;
       double n[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
       const double r = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
       if (r == 0.0 || r - radius[i] - radius[j] > (1.0 + xfrac) * deposit_gap) continue;
@@ -404,32 +412,37 @@ double FixEPDIntegrate::step_limit()
         sqrt(vfree[i][0] * vfree[i][0] + vfree[i][1] * vfree[i][1] + vfree[i][2] * vfree[i][2]));
     consider(epd::step_bound(xfrac, radius[i], speed), tag[i], LIMIT_RADIUS);
     for (const FixEPDField::Wall &w : field->wall_list()) {
+      // Closing allowed per step: xfrac of the gap, but never less than xfrac*hmin, so that a
+      // gap collapsing under attraction is crossed in a few steps instead of ever more.
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
-      if (gap <= 0.0) continue;
       const double closing = std::max({0.0, -w.side * v[i][w.dim], -w.side * vterm[i][w.dim]});
-      consider(epd::step_bound(xfrac, gap, closing), tag[i], LIMIT_WALL);
+      consider(epd::step_bound(xfrac, std::max(gap, deposit_gap), closing), tag[i], LIMIT_WALL);
     }
-    const double *prev = previous[i];
-    if (prev[6] > 0.0) {
-      double dx2 = 0.0, df2 = 0.0;
+    // Secant stiffness of the explicit forces and the resistance along the direction in which
+    // they changed (a stiff contact along a lubricated normal relaxes slowly). What a step used
+    // is kept, so that the first step of a restarted or continued run is the same.
+    double *prev = previous[i];
+    if (prev[6] > 0.0 && !at_run_start) {
+      double dx2 = 0.0, df2 = 0.0, df[3];
       for (int d = 0; d < 3; d++) {
+        df[d] = f[i][d] - prev[3 + d];
         dx2 += (x[i][d] - prev[d]) * (x[i][d] - prev[d]);
-        df2 += (f[i][d] - prev[3 + d]) * (f[i][d] - prev[3 + d]);
+        df2 += df[d] * df[d];
       }
+      prev[7] = prev[8] = 0.0;
       if (dx2 > 0.0 && df2 > 0.0) {
-        // Secant stiffness of the explicit forces and the resistance along the direction in
-        // which they changed (a stiff contact along a lubricated normal relaxes slowly).
-        const double stiffness = sqrt(df2 / dx2);
-        double df[3];
-        for (int d = 0; d < 3; d++) df[d] = f[i][d] - prev[3 + d];
         const double *a = resistance[i];
         const double adf[3] = {a[0] * df[0] + a[3] * df[1] + a[4] * df[2],
                                a[3] * df[0] + a[1] * df[1] + a[5] * df[2],
                                a[4] * df[0] + a[5] * df[1] + a[2] * df[2]};
-        const double along = (df[0] * adf[0] + df[1] * adf[1] + df[2] * adf[2]) / df2;
-        const double relax = std::max(along / stiffness, sqrt(steps[i].mass / stiffness));
-        consider(xfrac * relax, tag[i], LIMIT_STIFFNESS);
+        prev[7] = sqrt(df2 / dx2);
+        prev[8] = (df[0] * adf[0] + df[1] * adf[1] + df[2] * adf[2]) / df2;
       }
+    }
+    if (prev[7] > 0.0) {
+      const double stiffness = prev[7];
+      const double relax = std::max(prev[8] / stiffness, sqrt(steps[i].mass / stiffness));
+      consider(xfrac * relax, tag[i], LIMIT_STIFFNESS);
     }
   }
 
@@ -443,9 +456,9 @@ double FixEPDIntegrate::step_limit()
         const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
         const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
         const double gap = r - radius[i] - radius[j];
-        if (r == 0.0 || gap <= 0.0 || gap > range_factor * std::max(radius[i], radius[j])) continue;
-        // Two free particles held at hmin by hold_free_contacts() need no resolving.
-        if (deposit_mode == DEPOSIT_FREEZE && is_free(status[j]) &&
+        if (r == 0.0 || gap > range_factor * std::max(radius[i], radius[j])) continue;
+        // Pairs held at hmin by hold_free_contacts() need no resolving.
+        if (deposit_mode == DEPOSIT_FREEZE && !is_deposited(status[j]) &&
             gap <= (1.0 + xfrac) * deposit_gap)
           continue;
         double now = 0.0, terminal = 0.0;
@@ -453,16 +466,18 @@ double FixEPDIntegrate::step_limit()
           now += (v[i][d] - v[j][d]) * del[d] / r;
           terminal += (vterm[i][d] - vterm[j][d]) * del[d] / r;
         }
-        consider(epd::step_bound(xfrac, gap, std::max({0.0, -now, -terminal})), tag[i], LIMIT_PAIR);
+        consider(
+            epd::step_bound(xfrac, std::max(gap, deposit_gap), std::max({0.0, -now, -terminal})),
+            tag[i], LIMIT_PAIR);
       }
     }
   }
   return limit;
 }
 
-void FixEPDIntegrate::choose_dt()
+void FixEPDIntegrate::choose_dt(bool at_run_start)
 {
-  const double local = step_limit();
+  const double local = step_limit(at_run_start);
   double global = HUGE_VAL;
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MIN, world);
   // Which atom and which constraint set the step (lowest id among ties), for the output.
@@ -521,7 +536,7 @@ void FixEPDIntegrate::setup(int /*vflag*/)
     }
   }
   if (record_events(events) > 0) assemble(atom->x, true);
-  if (adapt) choose_dt();
+  if (adapt) choose_dt(true);
 }
 
 void FixEPDIntegrate::initial_integrate(int /*vflag*/)
@@ -576,6 +591,19 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
   }
 
   if (deposit_mode == DEPOSIT_FREEZE) hold_free_contacts(dt);
+
+  // Safeguard of very large fixed steps (as fix nve/limit): no atom moves more than max_move
+  // in one step, so none jumps past the neighbour lists or out of a periodic box.
+  int nclamped = 0;
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    const double move =
+        sqrt(disp[i][0] * disp[i][0] + disp[i][1] * disp[i][1] + disp[i][2] * disp[i][2]);
+    if (move <= max_move) continue;
+    for (int d = 0; d < 3; d++) disp[i][d] *= max_move / move;
+    nclamped++;
+  }
+  MPI_Allreduce(&nclamped, &last_clamped, 1, MPI_INT, MPI_SUM, world);
 
   // Deposition events: the first time within the step at which the gap to an electrode or to a
   // deposited atom reaches hmin (linear in the step's displacement).
@@ -642,7 +670,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
 
 /* ----------------------------------------------------------------------------------------------
    With deposit freeze, two free particles that meet stick without overlapping: the step's
-   displacements are projected so that no free-free gap ends below hmin (simultaneous Jacobi
+   displacements are projected so that no free-free gap closes below hmin (simultaneous Jacobi
    sweeps, the correction shared in inverse proportion to the Stokes resistance), and the
    velocities follow the projection. Their approach is then not resolved by tiny steps and the
    stiff contact force never acts; the pair drifts on together.
@@ -664,7 +692,7 @@ void FixEPDIntegrate::hold_free_contacts(double dt)
       const int *jlist = list->firstneigh[i];
       for (int jj = 0; jj < list->numneigh[i]; jj++) {
         const int j = jlist[jj] & NEIGHMASK;
-        if (!is_free(status[j])) continue;
+        if (is_deposited(status[j])) continue;    // a deposition event instead
         // The gap at the end of the step, linear in the displacements along the current line
         // of centres: a large step cannot carry one particle through the other.
         double n[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
@@ -672,12 +700,16 @@ void FixEPDIntegrate::hold_free_contacts(double dt)
         if (r == 0.0 || r - radius[i] - radius[j] > range_factor * std::max(radius[i], radius[j]))
           continue;
         for (double &c : n) c /= r;
-        double closing = 0.0;
-        for (int d = 0; d < 3; d++) closing += (disp[i][d] - disp[j][d]) * n[d];
-        const double deficit = deposit_gap - (r - radius[i] - radius[j] + closing);
+        double change = 0.0;
+        for (int d = 0; d < 3; d++) change += (disp[i][d] - disp[j][d]) * n[d];
+        // Stop the approach at hmin; a pair that starts closer (overlapping) is not pushed apart,
+        // only kept from closing further.
+        const double gap = r - radius[i] - radius[j];
+        const double deficit = std::min(gap, deposit_gap) - (gap + change);
         if (deficit <= 0.0) continue;
         // 1e-9 slack so that round-off does not keep a held pair active forever.
-        const double share = (1.0 + 1e-9) * deficit * radius[j] / (radius[i] + radius[j]);
+        const double share = (1.0 + 1e-9) * deficit *
+                             (is_free(status[j]) ? radius[j] / (radius[i] + radius[j]) : 1.0);
         for (int d = 0; d < 3; d++) half[i][d] += share * n[d];
         active = 1;
       }
@@ -724,7 +756,7 @@ void FixEPDIntegrate::advance_free(double dt, double **vout, double **dx)
 void FixEPDIntegrate::end_of_step()
 {
   assemble(atom->x, true);
-  if (adapt) choose_dt();
+  if (adapt) choose_dt(false);
   double **x = atom->x;
   double **f = atom->f;
   for (int i = 0; i < atom->nlocal; i++) {
@@ -892,8 +924,10 @@ double FixEPDIntegrate::compute_vector(int n)
       return (double) ncoupled_global;
     case 4:
       return (double) limit_tag;
-    default:
+    case 5:
       return (double) limit_kind;
+    default:
+      return (double) last_clamped;
   }
 }
 

@@ -105,16 +105,18 @@ class FixEPDIntegrate : public Fix {
   double last_cg_residual;
   bigint ncoupled_global;
   double dt_next;
-  tagint limit_tag;    // atom whose constraint set the last adaptive step
-  int limit_kind;      // which constraint: see LimitKind
+  tagint limit_tag;                  // atom whose constraint set the last adaptive step
+  int limit_kind;                    // which constraint: see LimitKind
+  double max_move, max_move_user;    // largest displacement per step (default: half the skin)
+  int last_clamped;                  // atoms whose displacement was limited in the last step
   enum LimitKind { LIMIT_NONE, LIMIT_RADIUS, LIMIT_WALL, LIMIT_PAIR, LIMIT_STIFFNESS };
 
   void grow_scratch();
   void assemble(double **x, bool refresh_status);
   void advance_free(double dt, double **vout, double **dx);
   void hold_free_contacts(double dt);
-  double step_limit();
-  void choose_dt();
+  double step_limit(bool at_run_start);
+  void choose_dt(bool at_run_start);
   void solve_coupled(double dt);
   void coupled_product(double **in, double **out);
   int record_events(const std::vector<double> &events);    // returns the global count
