@@ -676,13 +676,30 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
    stiff contact force never acts; the pair drifts on together.
 ------------------------------------------------------------------------------------------------- */
 
-void FixEPDIntegrate::hold_free_contacts(double dt)
+void FixEPDIntegrate::hold_free_contacts(double /*dt*/)
 {
   if (!list) return;
   double **x = atom->x;
   double **v = atom->v;
   const double *radius = atom->radius;
   const int nlocal = atom->nlocal;
+
+  // The change of the gap of pair (i, j) over the step along the current line of centres
+  // (linear in the displacements, so a large step cannot carry one particle through the
+  // other), its gap now, and i's share of a correction.
+  auto held_pair = [&](int i, int j, double n[3], double &gap, double &change, double &share) {
+    if (is_deposited(status[j])) return false;    // a deposition event instead
+    for (int d = 0; d < 3; d++) n[d] = x[i][d] - x[j][d];
+    const double r = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    gap = r - radius[i] - radius[j];
+    if (r == 0.0 || gap > range_factor * std::max(radius[i], radius[j])) return false;
+    for (int d = 0; d < 3; d++) n[d] /= r;
+    change = 0.0;
+    for (int d = 0; d < 3; d++) change += (disp[i][d] - disp[j][d]) * n[d];
+    share = is_free(status[j]) ? radius[j] / (radius[i] + radius[j]) : 1.0;
+    return true;
+  };
+
   for (int sweep = 0; sweep < 50; sweep++) {
     forward_vec3(disp);
     int active = 0;
@@ -691,38 +708,44 @@ void FixEPDIntegrate::hold_free_contacts(double dt)
       if (!is_free(status[i])) continue;
       const int *jlist = list->firstneigh[i];
       for (int jj = 0; jj < list->numneigh[i]; jj++) {
-        const int j = jlist[jj] & NEIGHMASK;
-        if (is_deposited(status[j])) continue;    // a deposition event instead
-        // The gap at the end of the step, linear in the displacements along the current line
-        // of centres: a large step cannot carry one particle through the other.
-        double n[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-        const double r = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        if (r == 0.0 || r - radius[i] - radius[j] > range_factor * std::max(radius[i], radius[j]))
-          continue;
-        for (double &c : n) c /= r;
-        double change = 0.0;
-        for (int d = 0; d < 3; d++) change += (disp[i][d] - disp[j][d]) * n[d];
-        // Stop the approach at hmin; a pair that starts closer (overlapping) is not pushed apart,
-        // only kept from closing further.
-        const double gap = r - radius[i] - radius[j];
+        double n[3], gap, change, share;
+        if (!held_pair(i, jlist[jj] & NEIGHMASK, n, gap, change, share)) continue;
+        // Stop the approach at hmin; a pair that starts closer (overlapping) is not pushed
+        // apart, only kept from closing further. 1e-9 slack against endless round-off sweeps.
         const double deficit = std::min(gap, deposit_gap) - (gap + change);
         if (deficit <= 0.0) continue;
-        // 1e-9 slack so that round-off does not keep a held pair active forever.
-        const double share = (1.0 + 1e-9) * deficit *
-                             (is_free(status[j]) ? radius[j] / (radius[i] + radius[j]) : 1.0);
-        for (int d = 0; d < 3; d++) half[i][d] += share * n[d];
+        for (int d = 0; d < 3; d++) half[i][d] += (1.0 + 1e-9) * deficit * share * n[d];
         active = 1;
       }
     }
     for (int i = 0; i < nlocal; i++)
-      for (int d = 0; d < 3; d++) {
-        disp[i][d] += half[i][d];
-        v[i][d] += half[i][d] / dt;
-      }
+      for (int d = 0; d < 3; d++) disp[i][d] += half[i][d];
     int any = 0;
     MPI_Allreduce(&active, &any, 1, MPI_INT, MPI_MAX, world);
     if (!any) break;
   }
+
+  // Velocities: a held pair keeps no approaching normal velocity (an inelastic contact).
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) cg_p[i][d] = v[i][d];
+  forward_vec3(cg_p);
+  for (int i = 0; i < nlocal; i++) {
+    for (int d = 0; d < 3; d++) half[i][d] = 0.0;
+    if (!is_free(status[i])) continue;
+    const int *jlist = list->firstneigh[i];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      double n[3], gap, change, share;
+      if (!held_pair(i, j, n, gap, change, share)) continue;
+      if (gap + change > std::min(gap, deposit_gap) * (1.0 + 1e-6) + 1e-6 * deposit_gap) continue;
+      double approach = 0.0;
+      for (int d = 0; d < 3; d++) approach += (cg_p[i][d] - cg_p[j][d]) * n[d];
+      if (approach >= 0.0) continue;
+      for (int d = 0; d < 3; d++) half[i][d] -= share * approach * n[d];
+    }
+  }
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) v[i][d] += half[i][d];
 }
 
 // New velocities (vout) and displacements (dx) of the free atoms for the assembled system.

@@ -1,0 +1,90 @@
+"""`epd paper`: the paper's EPD example (section 3.1) end to end, the README's main job.
+
+Runs inputs/in.paper_epd (100 particles, R uniform in 1-50 um, 1 mm box, |E| = 100 V/m toward
+the x = 0 electrode) with fix epd/integrate to full deposition, analyses the run with
+`epd analyze` (deposition time against radius, order by size class, deposit growth, packing
+profile, v/v_inf like Fig 3, snapshots like Fig 2) and prints a summary with the run's cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import analyze
+from .cli import REPO, run_deck
+
+DECK = REPO / "inputs" / "in.paper_epd"
+
+
+def lammps_cost(log: Path) -> dict:
+    """Steps, simulated time and LAMMPS loop time of the last run in a log."""
+    from lammps.formats import LogFile
+
+    runs = LogFile(str(log)).runs
+    last = runs[-1]
+    loop = [line.split() for line in log.read_text().splitlines()
+            if line.startswith("Loop time of")]
+    # "Loop time of T on P procs for N steps with M atoms": the run may end (fix halt) between
+    # thermo outputs, so the step count comes from this line.
+    return dict(steps=int(loop[-1][8]) if loop else int(float(last["Step"][-1])),
+                thermo_time=float(last["Time"][-1]),
+                loop_time=float(loop[-1][3]) if loop else float("nan"))
+
+
+def run_paper_scene(workdir: Path, xfrac: float, ndump: int, extra: list[str]) -> dict:
+    """Run the deck into workdir (fresh deposition log); returns the cost and the file paths."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    deplog = workdir / "deposition.log"
+    deplog.unlink(missing_ok=True)    # fix epd/integrate appends
+    variables = ["-var", "xfrac", repr(xfrac), "-var", "ndump", str(ndump),
+                 "-var", "deplog", deplog.name, "-var", "dumpfile", "dump.paper_epd", *extra]
+    start = time.perf_counter()
+    rc = run_deck(DECK, workdir, extra=["-screen", "none", *variables])
+    wall = time.perf_counter() - start
+    if rc != 0:
+        raise SystemExit(f"epd paper: LAMMPS failed (exit {rc}); see {workdir / 'log.lammps'}")
+    cost = lammps_cost(workdir / "log.lammps")
+    times = analyze.read_deposition_log(deplog).time
+    cost.update(wall_time=wall, dump=workdir / "dump.paper_epd", deplog=deplog,
+                sim_time=float(times.max()) if times.size else cost["thermo_time"],
+                ndeposited=int(times.size))
+    return cost
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    workdir = Path(args.workdir)
+    extra = [w for pair in (args.var or []) for w in ("-var", *pair)]
+    print(f"epd paper: running {DECK.name} in {workdir} (xfrac {args.xfrac}) ...", flush=True)
+    cost = run_paper_scene(workdir, args.xfrac, args.ndump, extra)
+    print(f"epd paper: {cost['ndeposited']} particles deposited in {cost['sim_time']:.6g} s "
+          f"({cost['sim_time'] / 3600:.3g} h) of simulated time, {cost['steps']} steps, "
+          f"LAMMPS loop time {cost['loop_time']:.3g} s, wall time {cost['wall_time']:.3g} s")
+    rc = analyze.main([str(cost["dump"]), "--log", str(cost["deplog"]),
+                       "--out", str(workdir / "analysis"), "--efield", "100", "--zeta", "1e-3",
+                       "--viscosity", "1e-3", "--permittivity", "78"])
+    if rc == 0:
+        print(f"epd paper: plots and tables in {workdir / 'analysis'}")
+    return rc
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("paper", help="run the paper's EPD scene to full deposition, "
+                              "analyse it and print a summary (the main job)",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--workdir", default="runs/paper", help="folder of the run (default %(default)s)")
+    p.add_argument("--xfrac", type=float, default=0.05,
+                   help="accuracy of the adaptive step (default %(default)s)")
+    p.add_argument("--ndump", type=int, default=500, help="dump interval in steps")
+    p.add_argument("--var", nargs=2, action="append", metavar=("NAME", "VALUE"),
+                   help="override a deck variable (repeatable), e.g. --var natoms 50")
+    p.set_defaults(func=cmd_paper)
+
+
+if __name__ == "__main__":
+    from .cli import main
+
+    sys.exit(main(["paper", *sys.argv[1:]]))
