@@ -339,6 +339,9 @@ void FixEPDIntegrate::assemble(double **x, bool refresh_status)
       }
     }
   }
+  coupled.clear();
+  for (const Coupling &c : couplings)
+    if (coupled.empty() || coupled.back() != c.i) coupled.push_back(c.i);
   bigint ncoupled = couplings.size();
   MPI_Allreduce(&ncoupled, &ncoupled_global, 1, MPI_LMP_BIGINT, MPI_SUM, world);
   ncoupled_global /= 2;    // the full list holds each pair twice
@@ -811,27 +814,22 @@ void FixEPDIntegrate::coupled_product(double **in, double **out)
 double FixEPDIntegrate::dot3(double **a, double **b)
 {
   double local = 0.0, global = 0.0;
-  for (int i = 0; i < atom->nlocal; i++)
-    if (is_free(status[i])) local += a[i][0] * b[i][0] + a[i][1] * b[i][1] + a[i][2] * b[i][2];
+  for (int i : coupled) local += a[i][0] * b[i][0] + a[i][1] * b[i][1] + a[i][2] * b[i][2];
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
   return global;
 }
 
+// Only atoms with a lubricated free neighbour take part: for all others the uncoupled first
+// guess is already exact.
 void FixEPDIntegrate::solve_coupled(double /*dt*/)
 {
   double **v = atom->v;
-  const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
-  for (int i = 0; i < nall; i++)
-    for (int d = 0; d < 3; d++) cg_x[i][d] = cg_r[i][d] = cg_z[i][d] = cg_p[i][d] = 0.0;
 
   // b = W^-1 E v0 + g (in cg_r for now) and the uncoupled solution E v0 + W g as first guess.
-  for (int i = 0; i < nlocal; i++) {
-    if (!is_free(status[i])) continue;
-    double ev[3], wg[3];
+  for (int i : coupled) {
+    double ev[3], wg[3], winv_ev[3];
     steps[i].apply_decay(v[i], ev);
     steps[i].apply_gain(fext[i], wg);
-    double winv_ev[3];
     steps[i].apply_inverse_gain(ev, winv_ev);
     for (int d = 0; d < 3; d++) {
       cg_r[i][d] = winv_ev[d] + fext[i][d];
@@ -842,27 +840,22 @@ void FixEPDIntegrate::solve_coupled(double /*dt*/)
 
   // r = b - K x
   coupled_product(cg_x, cg_q);
-  for (int i = 0; i < nlocal; i++) {
-    if (!is_free(status[i])) continue;
+  for (int i : coupled) {
     double kx[3];
     steps[i].apply_inverse_gain(cg_x[i], kx);
     for (int d = 0; d < 3; d++) cg_r[i][d] -= kx[d] - cg_q[i][d];
   }
 
-  auto precondition = [&]() {
-    for (int i = 0; i < nlocal; i++)
-      if (is_free(status[i])) steps[i].apply_gain(cg_r[i], cg_z[i]);
-  };
-  precondition();
-  for (int i = 0; i < nlocal; i++)
+  for (int i : coupled) {
+    steps[i].apply_gain(cg_r[i], cg_z[i]);    // block-Jacobi preconditioner W
     for (int d = 0; d < 3; d++) cg_p[i][d] = cg_z[i][d];
+  }
   double rz = dot3(cg_r, cg_z);
   double rnorm = sqrt(dot3(cg_r, cg_r));
   int iter = 0;
   while (rnorm > cg_tol * bnorm && iter < cg_maxiter) {
     coupled_product(cg_p, cg_q);
-    for (int i = 0; i < nlocal; i++) {
-      if (!is_free(status[i])) continue;
+    for (int i : coupled) {
       double kp[3];
       steps[i].apply_inverse_gain(cg_p[i], kp);
       for (int d = 0; d < 3; d++) cg_q[i][d] = kp[d] - cg_q[i][d];
@@ -870,16 +863,17 @@ void FixEPDIntegrate::solve_coupled(double /*dt*/)
     const double pq = dot3(cg_p, cg_q);
     if (!(pq > 0.0)) break;
     const double alpha = rz / pq;
-    for (int i = 0; i < nlocal; i++)
+    for (int i : coupled) {
       for (int d = 0; d < 3; d++) {
         cg_x[i][d] += alpha * cg_p[i][d];
         cg_r[i][d] -= alpha * cg_q[i][d];
       }
-    precondition();
+      steps[i].apply_gain(cg_r[i], cg_z[i]);
+    }
     const double rz_new = dot3(cg_r, cg_z);
     const double beta = rz_new / rz;
     rz = rz_new;
-    for (int i = 0; i < nlocal; i++)
+    for (int i : coupled)
       for (int d = 0; d < 3; d++) cg_p[i][d] = cg_z[i][d] + beta * cg_p[i][d];
     rnorm = sqrt(dot3(cg_r, cg_r));
     iter++;

@@ -94,6 +94,7 @@ class FixEPDIntegrate : public Fix {
     double n[3];
   };
   std::vector<Coupling> couplings;    // lubrication between two FREE atoms
+  std::vector<int> coupled;           // local atoms with at least one coupling
 
   // communication selectors
   int comm_mode;
