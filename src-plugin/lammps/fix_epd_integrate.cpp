@@ -171,19 +171,7 @@ FixEPDIntegrate::~FixEPDIntegrate()
   memory->destroy(deposit_time);
   memory->destroy(touched);
   memory->destroy(previous);
-  memory->destroy(status);
-  memory->destroy(resistance);
-  memory->destroy(fext);
-  memory->destroy(vterm);
-  memory->destroy(cg_x);
-  memory->destroy(cg_r);
-  memory->destroy(cg_z);
-  memory->destroy(cg_p);
-  memory->destroy(cg_q);
-  memory->destroy(vnew);
-  memory->destroy(disp);
-  memory->destroy(half);
-  memory->destroy(xmid);
+  destroy_scratch();
 }
 
 int FixEPDIntegrate::setmask()
@@ -228,36 +216,25 @@ void FixEPDIntegrate::init_list(int, NeighList *ptr)
    scratch arrays over local + ghost atoms
 ------------------------------------------------------------------------------------------------- */
 
+void FixEPDIntegrate::destroy_scratch()
+{
+  memory->destroy(status);
+  memory->destroy(resistance);
+  for (double ***vec :
+       {&fext, &vterm, &cg_x, &cg_r, &cg_z, &cg_p, &cg_q, &vnew, &disp, &half, &xmid})
+    memory->destroy(*vec);
+}
+
 void FixEPDIntegrate::grow_scratch()
 {
   if (atom->nmax <= nmax_scratch) return;
   nmax_scratch = atom->nmax;
-  memory->destroy(status);
-  memory->destroy(resistance);
-  memory->destroy(fext);
-  memory->destroy(vterm);
-  memory->destroy(cg_x);
-  memory->destroy(cg_r);
-  memory->destroy(cg_z);
-  memory->destroy(cg_p);
-  memory->destroy(cg_q);
-  memory->destroy(vnew);
-  memory->destroy(disp);
-  memory->destroy(half);
-  memory->destroy(xmid);
-  memory->create(vnew, nmax_scratch, 3, "epd/integrate:vnew");
-  memory->create(disp, nmax_scratch, 3, "epd/integrate:disp");
-  memory->create(half, nmax_scratch, 3, "epd/integrate:half");
-  memory->create(xmid, nmax_scratch, 3, "epd/integrate:xmid");
+  destroy_scratch();
   memory->create(status, nmax_scratch, "epd/integrate:status");
   memory->create(resistance, nmax_scratch, 6, "epd/integrate:resistance");
-  memory->create(fext, nmax_scratch, 3, "epd/integrate:fext");
-  memory->create(vterm, nmax_scratch, 3, "epd/integrate:vterm");
-  memory->create(cg_x, nmax_scratch, 3, "epd/integrate:cg_x");
-  memory->create(cg_r, nmax_scratch, 3, "epd/integrate:cg_r");
-  memory->create(cg_z, nmax_scratch, 3, "epd/integrate:cg_z");
-  memory->create(cg_p, nmax_scratch, 3, "epd/integrate:cg_p");
-  memory->create(cg_q, nmax_scratch, 3, "epd/integrate:cg_q");
+  for (double ***vec :
+       {&fext, &vterm, &cg_x, &cg_r, &cg_z, &cg_p, &cg_q, &vnew, &disp, &half, &xmid})
+    memory->create(*vec, nmax_scratch, 3, "epd/integrate:scratch");
 }
 
 /* ----------------------------------------------------------------------------------------------

@@ -113,6 +113,7 @@ class FixEPDIntegrate : public Fix {
   enum LimitKind { LIMIT_NONE, LIMIT_RADIUS, LIMIT_WALL, LIMIT_PAIR, LIMIT_STIFFNESS };
 
   void grow_scratch();
+  void destroy_scratch();
   void assemble(double **x, bool refresh_status);
   void advance_free(double dt, double **vout, double **dx);
   void hold_free_contacts(double dt);

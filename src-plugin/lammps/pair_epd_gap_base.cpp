@@ -105,6 +105,16 @@ bool PairEPDGapBase::gap_in_range(double ri, double rj, double rsq, double &r, d
   return true;
 }
 
+void PairEPDGapBase::apply_pair_force(int i, int j, int nlocal, int newton_pair,
+                                      const double del[3], double fpair, double evdwl)
+{
+  double **f = atom->f;
+  for (int d = 0; d < 3; d++) f[i][d] += del[d] * fpair;
+  if (newton_pair || j < nlocal)
+    for (int d = 0; d < 3; d++) f[j][d] -= del[d] * fpair;
+  if (evflag) ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, del[0], del[1], del[2]);
+}
+
 void PairEPDGapBase::write_restart(FILE *fp)
 {
   write_restart_settings(fp);

@@ -38,6 +38,9 @@ class PairEPDGapBase : public Pair {
   int parse_gap_keyword(int narg, char **arg, int iarg);
   // Pairs I,J (with J >= I) from the coeff arguments; marks them set and returns the count.
   int coeff_types(int narg, char **arg, int nextra, int &ilo, int &ihi, int &jlo, int &jhi);
+  // Adds fpair*del to atom i and its opposite to j (newton rules) and tallies energy and virial.
+  void apply_pair_force(int i, int j, int nlocal, int newton_pair, const double del[3],
+                        double fpair, double evdwl);
   // Gap of a pair, and whether it is inside the cut-off.
   bool gap_in_range(double ri, double rj, double rsq, double &r, double &gap) const;
 

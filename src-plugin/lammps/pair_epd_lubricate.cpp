@@ -67,7 +67,6 @@ void PairEPDLubricate::compute(int eflag, int vflag)
 
   double **x = atom->x;
   double **v = atom->v;
-  double **f = atom->f;
   const double *radius = atom->radius;
   const int nlocal = atom->nlocal;
   const int newton_pair = force->newton_pair;
@@ -92,15 +91,7 @@ void PairEPDLubricate::compute(int eflag, int vflag)
       const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
       const double fpair = lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
 
-      f[i][0] += del[0] * fpair;
-      f[i][1] += del[1] * fpair;
-      f[i][2] += del[2] * fpair;
-      if (newton_pair || j < nlocal) {
-        f[j][0] -= del[0] * fpair;
-        f[j][1] -= del[1] * fpair;
-        f[j][2] -= del[2] * fpair;
-      }
-      if (evflag) ev_tally(i, j, nlocal, newton_pair, 0.0, 0.0, fpair, del[0], del[1], del[2]);
+      apply_pair_force(i, j, nlocal, newton_pair, del, fpair, 0.0);
     }
   }
   if (vflag_fdotr) virial_fdotr_compute();

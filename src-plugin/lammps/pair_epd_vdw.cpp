@@ -84,7 +84,6 @@ void PairEPDVdW::compute(int eflag, int vflag)
   ev_init(eflag, vflag);
 
   double **x = atom->x;
-  double **f = atom->f;
   const double *radius = atom->radius;
   const int *type = atom->type;
   const int nlocal = atom->nlocal;
@@ -103,26 +102,14 @@ void PairEPDVdW::compute(int eflag, int vflag)
     const int jnum = numneigh[i];
     for (int jj = 0; jj < jnum; jj++) {
       const int j = jlist[jj] & NEIGHMASK;
-      const double delx = x[i][0] - x[j][0];
-      const double dely = x[i][1] - x[j][1];
-      const double delz = x[i][2] - x[j][2];
-      const double rsq = delx * delx + dely * dely + delz * delz;
+      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
       double r, gap;
       if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) continue;
       vdw.hamaker = hamaker[type[i]][type[j]];
       const double fpair = vdw.force_over_r(radius[i], radius[j], gap, r);
-
-      f[i][0] += delx * fpair;
-      f[i][1] += dely * fpair;
-      f[i][2] += delz * fpair;
-      if (newton_pair || j < nlocal) {
-        f[j][0] -= delx * fpair;
-        f[j][1] -= dely * fpair;
-        f[j][2] -= delz * fpair;
-      }
-      double evdwl = 0.0;
-      if (eflag) evdwl = pair_energy(vdw, radius[i], radius[j], gap);
-      if (evflag) ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, delx, dely, delz);
+      const double evdwl = eflag ? pair_energy(vdw, radius[i], radius[j], gap) : 0.0;
+      apply_pair_force(i, j, nlocal, newton_pair, del, fpair, evdwl);
     }
   }
   if (vflag_fdotr) virial_fdotr_compute();
