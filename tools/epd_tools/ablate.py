@@ -42,11 +42,12 @@ def summarize(cost: dict, nclasses: int, vinf: float) -> dict:
 def cmd_ablate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     vinf = core.smoluchowski_speed(core.Scene())
+    overrides = [w for pair in (args.var or []) for w in ("-var", *pair)]
     results = {}
     for name, extra in VARIANTS.items():
         workdir = out / name.replace(" ", "_")
         print(f"epd ablate: {name} ...", flush=True)
-        cost = run_paper_scene(workdir, args.xfrac, 0, extra)
+        cost = run_paper_scene(workdir, args.xfrac, 0, overrides + extra)
         results[name] = summarize(cost, args.classes, vinf)
 
     edges = results["full model"]["classes"]
@@ -99,6 +100,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="runs/ablate", help="output folder (default %(default)s)")
     p.add_argument("--xfrac", type=float, default=0.05, help="adaptive step accuracy")
     p.add_argument("--classes", type=int, default=5, help="number of radius classes")
+    p.add_argument("--var", nargs=2, action="append", metavar=("NAME", "VALUE"),
+                   help="override a variable of the paper deck (repeatable), e.g. --var natoms 20")
     p.set_defaults(func=cmd_ablate)
 
 
