@@ -752,16 +752,31 @@ def plot(rows: list[Row], path: Path) -> None:
 
 
 # --- the command -------------------------------------------------------------------------------
-def plugin_identity() -> str:
-    """Which plugin build the numbers come from (the styles are under active development)."""
-    import hashlib
+def snapshot_plugin(out: Path) -> Path:
+    """Copies the plugin build into DIR/plugin and points every run at the copy
+    (EPD_PLUGIN_DIR, read by epd_tools.plugin.plugin_dir), so that a rebuild of build/ while
+    the report runs cannot mix two builds in one report.  Returns the build copied."""
     from . import plugin
 
-    so = Path(plugin.plugin_dir()) / "epdplugin.so"
+    source = Path(plugin.plugin_dir()) / "epdplugin.so"
+    if not source.is_file():
+        raise SystemExit(f"epd report: no plugin at {source}: run tools/setup.sh")
+    target = out.resolve() / "plugin"
+    target.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(source, target / "epdplugin.so")
+    os.environ["EPD_PLUGIN_DIR"] = str(target)
+    return source
+
+
+def plugin_identity(so: Path) -> str:
+    """Which plugin build the numbers come from (the styles are under active development)."""
+    import hashlib
+
     if not so.is_file():
         return f"Plugin {so}: missing."
     digest = hashlib.sha256(so.read_bytes()).hexdigest()[:12]
     stamp = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(so.stat().st_mtime))
+    so_name = f"{so.parent.name}/{so.name}"
     try:
         head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
                               capture_output=True, text=True, timeout=10).stdout.strip()
@@ -769,14 +784,15 @@ def plugin_identity() -> str:
                                capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         head, dirty = "?", ""
-    return (f"Plugin {so.name} sha256 {digest}, built {stamp} UTC, source at git {head}"
+    return (f"Plugin {so_name} sha256 {digest}, built {stamp} UTC, source at git {head}"
             f"{' + uncommitted changes in src-plugin/' if dirty else ''}.")
 
 
 def run_report(out: Path, quick: bool, cases: list[int]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    plugin_before = plugin_identity()
+    source = snapshot_plugin(out)
+    plugin_used = plugin_identity(out.resolve() / "plugin" / "epdplugin.so")
     global REPEATS
     REPEATS = 1 if quick else 3
 
@@ -803,12 +819,8 @@ def run_report(out: Path, quick: bool, cases: list[int]) -> int:
             + ", ".join(f"case {c}: {t:.0f} s" for c, t in timings.items()) +
             f"); LAMMPS {BIN / 'lmp'}, one core, OMP_NUM_THREADS=1. "
             f"v_inf = {V_INF:.4g} m/s (E = {E_FIELD:g} V/m, zeta = {ZETA:g} V, eps_r = {EPS_R:g}, "
-            f"mu = {MU:g} Pa s); rho_p = {RHO_P:g}, rho_f = {RHO_F:g} kg/m^3. {plugin_before}")
-    plugin_after = plugin_identity()
-    if plugin_after != plugin_before:
-        meta += (f" WARNING: the plugin was rebuilt while the report ran (now: {plugin_after}); "
-                 f"rows may mix builds: run the report again.")
-        print("epd report: WARNING: the plugin was rebuilt during the report", file=sys.stderr)
+            f"mu = {MU:g} Pa s); rho_p = {RHO_P:g}, rho_f = {RHO_F:g} kg/m^3. "
+            f"{plugin_used} Every run used this copy of {source} (taken at the start).")
     write_csv(rows, out / "report.csv")
     write_markdown(rows, out / "report.md", bench, meta)
     plot(rows, out / "work_precision.png")
