@@ -21,6 +21,17 @@ double EPD::parse_number(LAMMPS *lmp, const std::string &style, const std::strin
   return utils::numeric(FLERR, arg[index], false, lmp);
 }
 
+double EPD::parse_positive(LAMMPS *lmp, const std::string &command, const std::string &style,
+                           const std::string &keyword, int narg, char **arg, int index,
+                           bool allow_zero)
+{
+  const double value = parse_number(lmp, command, keyword, narg, arg, index);
+  if (!(value > 0.0 || (allow_zero && value == 0.0)))
+    lmp->error->all(FLERR, "{} {} must be {} 0, got {}", style, keyword, allow_zero ? ">=" : ">",
+                    arg[index]);
+  return value;
+}
+
 void EPD::require_si_and_spheres(LAMMPS *lmp, const std::string &style)
 {
   if (strcmp(lmp->update->unit_style, "si") != 0)

@@ -16,6 +16,12 @@ namespace EPD {
   double parse_number(LAMMPS *lmp, const std::string &style, const std::string &keyword, int narg,
                       char **arg, int index);
 
+  // A number after `keyword` that must be > 0 (or >= 0 with allow_zero); errors name `style`
+  // ("Fix epd/field", "Pair style epd/vdw") and the keyword.
+  double parse_positive(LAMMPS *lmp, const std::string &command, const std::string &style,
+                        const std::string &keyword, int narg, char **arg, int index,
+                        bool allow_zero = false);
+
   // Errors unless the run uses units si and atoms carry radius and per-atom mass.
   void require_si_and_spheres(LAMMPS *lmp, const std::string &style);
 

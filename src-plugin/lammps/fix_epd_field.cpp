@@ -32,6 +32,9 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
   auto number = [&](const char *key, int index) {
     return EPD::parse_number(lmp, cmd, key, narg, arg, index);
   };
+  auto positive = [&](const char *key, int index, bool allow_zero = false) {
+    return EPD::parse_positive(lmp, cmd, STYLE, key, narg, arg, index, allow_zero);
+  };
 
   int iarg = 3;
   while (iarg < narg) {
@@ -45,29 +48,21 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
       have_zeta = true;
       iarg += 2;
     } else if (strcmp(key, "viscosity") == 0) {
-      params.viscosity = number(key, iarg + 1);
-      if (!(params.viscosity > 0.0))
-        error->all(FLERR, "{} viscosity must be > 0, got {}", STYLE, arg[iarg + 1]);
+      params.viscosity = positive(key, iarg + 1);
       have_viscosity = true;
       iarg += 2;
     } else if (strcmp(key, "permittivity") == 0) {
-      params.rel_permittivity = number(key, iarg + 1);
-      if (!(params.rel_permittivity > 0.0))
-        error->all(FLERR, "{} permittivity must be > 0, got {}", STYLE, arg[iarg + 1]);
+      params.rel_permittivity = positive(key, iarg + 1);
       have_permittivity = true;
       iarg += 2;
     } else if (strcmp(key, "kappa") == 0) {
-      params.kappa = number(key, iarg + 1);
-      if (!(params.kappa > 0.0))
-        error->all(FLERR, "{} kappa must be > 0, got {}", STYLE, arg[iarg + 1]);
+      params.kappa = positive(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "gravity") == 0) {
       for (int d = 0; d < 3; d++) params.gravity[d] = number(key, iarg + 1 + d);
       iarg += 4;
     } else if (strcmp(key, "fluid_density") == 0) {
-      params.fluid_density = number(key, iarg + 1);
-      if (!(params.fluid_density >= 0.0))
-        error->all(FLERR, "{} fluid_density must be >= 0, got {}", STYLE, arg[iarg + 1]);
+      params.fluid_density = positive(key, iarg + 1, true);
       iarg += 2;
     } else if (strcmp(key, "wall") == 0) {
       if (iarg + 2 >= narg)
@@ -95,14 +90,10 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
       wall_lubrication_on = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
       iarg += 2;
     } else if (strcmp(key, "wall_cutoff") == 0) {
-      wall_lub.cutoff_factor = number(key, iarg + 1);
-      if (!(wall_lub.cutoff_factor > 0.0))
-        error->all(FLERR, "{} wall_cutoff must be > 0, got {}", STYLE, arg[iarg + 1]);
+      wall_lub.cutoff_factor = positive(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "wall_hmin") == 0) {
-      wall_lub.gap_floor = number(key, iarg + 1);
-      if (!(wall_lub.gap_floor > 0.0))
-        error->all(FLERR, "{} wall_hmin must be > 0, got {}", STYLE, arg[iarg + 1]);
+      wall_lub.gap_floor = positive(key, iarg + 1);
       iarg += 2;
     } else {
       error->all(FLERR, "Unknown fix epd/field keyword: {}", key);

@@ -74,6 +74,9 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
   auto number = [&](const char *key, int index) {
     return EPD::parse_number(lmp, cmd, key, narg, arg, index);
   };
+  auto positive = [&](const char *key, int index, bool allow_zero = false) {
+    return EPD::parse_positive(lmp, cmd, STYLE, key, narg, arg, index, allow_zero);
+  };
 
   bool have_seed = false;
   int iarg = 3;
@@ -102,19 +105,13 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
         error->all(FLERR, "{} deposit must be freeze or contact, got {}", STYLE, arg[iarg + 1]);
       iarg += 2;
     } else if (strcmp(key, "hmin") == 0) {
-      deposit_gap = number(key, iarg + 1);
-      if (!(deposit_gap > 0.0))
-        error->all(FLERR, "{} hmin must be > 0, got {}", STYLE, arg[iarg + 1]);
+      deposit_gap = positive(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "range") == 0) {
-      range_factor = number(key, iarg + 1);
-      if (!(range_factor > 0.0))
-        error->all(FLERR, "{} range must be > 0, got {}", STYLE, arg[iarg + 1]);
+      range_factor = positive(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "temperature") == 0) {
-      temperature = number(key, iarg + 1);
-      if (!(temperature >= 0.0))
-        error->all(FLERR, "{} temperature must be >= 0, got {}", STYLE, arg[iarg + 1]);
+      temperature = positive(key, iarg + 1, true);
       iarg += 2;
     } else if (strcmp(key, "seed") == 0) {
       const double s = number(key, iarg + 1);
@@ -132,13 +129,10 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
       inertia = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
       iarg += 2;
     } else if (strcmp(key, "max_move") == 0) {
-      max_move_user = number(key, iarg + 1);
-      if (!(max_move_user > 0.0))
-        error->all(FLERR, "{} max_move must be > 0, got {}", STYLE, arg[iarg + 1]);
+      max_move_user = positive(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "cg_tol") == 0) {
-      cg_tol = number(key, iarg + 1);
-      if (!(cg_tol > 0.0)) error->all(FLERR, "{} cg_tol must be > 0, got {}", STYLE, arg[iarg + 1]);
+      cg_tol = positive(key, iarg + 1);
       iarg += 2;
     } else {
       error->all(FLERR, "Unknown fix epd/integrate keyword: {}", key);

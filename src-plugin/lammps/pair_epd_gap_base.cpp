@@ -47,14 +47,11 @@ int PairEPDGapBase::parse_gap_keyword(int narg, char **arg, int iarg)
 {
   const std::string command = "pair_style " + style.substr(11);
   if (strcmp(arg[iarg], "cutoff") == 0) {
-    cutoff_factor = EPD::parse_number(lmp, command, "cutoff", narg, arg, iarg + 1);
-    if (!(cutoff_factor > 0.0))
-      error->all(FLERR, "{} cutoff must be > 0, got {}", style, arg[iarg + 1]);
+    cutoff_factor = EPD::parse_positive(lmp, command, style, "cutoff", narg, arg, iarg + 1);
     return 2;
   }
   if (strcmp(arg[iarg], "hmin") == 0) {
-    gap_floor = EPD::parse_number(lmp, command, "hmin", narg, arg, iarg + 1);
-    if (!(gap_floor > 0.0)) error->all(FLERR, "{} hmin must be > 0, got {}", style, arg[iarg + 1]);
+    gap_floor = EPD::parse_positive(lmp, command, style, "hmin", narg, arg, iarg + 1);
     return 2;
   }
   return 0;

@@ -24,9 +24,8 @@ void PairEPDLubricate::settings(int narg, char **arg)
 {
   if (narg < 1)
     error->all(FLERR, "Illegal pair_style epd/lubricate command: missing viscosity mu (Pa s)");
-  viscosity = EPD::parse_number(lmp, "pair_style epd/lubricate", "viscosity", narg, arg, 0);
-  if (!(viscosity > 0.0))
-    error->all(FLERR, "Pair style epd/lubricate viscosity must be > 0, got {}", arg[0]);
+  viscosity = EPD::parse_positive(lmp, "pair_style epd/lubricate", "Pair style epd/lubricate",
+                                  "viscosity", narg, arg, 0);
   int iarg = 1;
   while (iarg < narg) {
     const int used = parse_gap_keyword(narg, arg, iarg);
