@@ -3,6 +3,7 @@
 #include "epd_lammps_common.h"
 #include "fix_epd_field.h"
 #include "pair_epd_lubricate.h"
+#include "pair_epd_vdw.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -47,13 +48,13 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), adapt(false), xfrac(0.1), dtmin(0.0), dtmax(0.0),
     deposit_mode(DEPOSIT_CONTACT), deposit_gap(epd::kDefaultGapFloor), range_factor(1.0),
     inertia(true), temperature(0.0), seed(0), log_fp(nullptr), cg_tol(1e-14), cg_maxiter(500),
-    field(nullptr), lubricate(nullptr), list(nullptr), deposit_time(nullptr), touched(nullptr),
-    previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr), fext(nullptr),
-    vterm(nullptr), cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr), cg_q(nullptr),
-    vnew(nullptr), disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false),
-    comm_mode(COMM_STATUS), comm_vec(nullptr), last_cg_iterations(0), last_cg_residual(0.0),
-    ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0), max_move(0.0),
-    max_move_user(0.0), last_clamped(0)
+    field(nullptr), lubricate(nullptr), vdw(nullptr), list(nullptr), deposit_time(nullptr),
+    touched(nullptr), previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr),
+    fext(nullptr), vterm(nullptr), cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr),
+    cg_q(nullptr), vnew(nullptr), disp(nullptr), half(nullptr), xmid(nullptr),
+    resistance_varies(false), comm_mode(COMM_STATUS), comm_vec(nullptr), last_cg_iterations(0),
+    last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0),
+    max_move(0.0), max_move_user(0.0), last_clamped(0)
 {
   time_integrate = 1;
   scalar_flag = 1;
@@ -191,13 +192,13 @@ void FixEPDIntegrate::init()
                group->names[igroup], field->id);
 
   lubricate = dynamic_cast<PairEPDLubricate *>(force->pair_match("^epd/lubricate", 0));
+  vdw = dynamic_cast<PairEPDVdW *>(force->pair_match("^epd/vdw", 0));
   if (!comm->ghost_velocity)
     error->all(FLERR, "{} requires ghost atoms store velocity: use comm_modify vel yes", STYLE);
 
   if (force->pair) neighbor->add_request(this, NeighConst::REQ_FULL);
-  max_move = (max_move_user > 0.0) ? max_move_user : 0.5 * neighbor->skin;
   resistance_varies = (!field->wall_list().empty() && field->wall_lubrication_enabled()) ||
-                      lubricate != nullptr;
+                      lubricate != nullptr || vdw != nullptr;
   dt_next = update->dt;
 }
 
@@ -237,7 +238,7 @@ void FixEPDIntegrate::grow_scratch()
    of lubricated pairs of two free atoms, and terminal velocities for the step control.
 ------------------------------------------------------------------------------------------------- */
 
-void FixEPDIntegrate::assemble(double **x, bool refresh_status)
+void FixEPDIntegrate::assemble(double **x, bool midpoint)
 {
   grow_scratch();
   double **v = atom->v;
@@ -248,7 +249,7 @@ void FixEPDIntegrate::assemble(double **x, bool refresh_status)
   const int *type = atom->type;
   const int nlocal = atom->nlocal;
 
-  if (refresh_status) {
+  if (!midpoint) {
     for (int i = 0; i < nlocal; i++) {
       double s = (mask[i] & groupbit) ? FREE : PRESCRIBED;
       if (s == FREE && deposit_time[i] >= 0.0 && deposit_mode == DEPOSIT_FREEZE) s = FROZEN;
@@ -274,6 +275,33 @@ void FixEPDIntegrate::assemble(double **x, bool refresh_status)
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
       if (field->wall_lubrication_enabled() && wall.acts(radius[i], gap))
         resistance[i][w.dim] += wall.resistance(radius[i], gap);
+    }
+  }
+
+  // At the midpoint, the van der Waals attraction (explicit, steep near contact) is taken at the
+  // midpoint too, which makes a capture second order like the lubrication.
+  if (midpoint && vdw && list) {
+    double **x0 = atom->x;
+    for (int ii = 0; ii < list->inum; ii++) {
+      const int i = list->ilist[ii];
+      if (!is_free(status[i])) continue;
+      const int *jlist = list->firstneigh[i];
+      for (int jj = 0; jj < list->numneigh[i]; jj++) {
+        const int j = jlist[jj] & NEIGHMASK;
+        if (!vdw->acts_on_types(type[i], type[j])) continue;
+        const epd::PairVanDerWaals pair = vdw->evaluator(type[i], type[j]);
+        for (int k = 0; k < 2; k++) {
+          double **pos = (k == 0) ? x : x0;
+          const double sign = (k == 0) ? 1.0 : -1.0;
+          const double del[3] = {pos[i][0] - pos[j][0], pos[i][1] - pos[j][1],
+                                 pos[i][2] - pos[j][2]};
+          const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+          const double gap = r - radius[i] - radius[j];
+          if (r == 0.0 || !pair.acts(radius[i], radius[j], gap)) continue;
+          const double fpair = pair.force_over_r(radius[i], radius[j], gap, r);
+          for (int d = 0; d < 3; d++) fext[i][d] += sign * fpair * del[d];
+        }
+      }
     }
   }
 
@@ -481,6 +509,15 @@ void FixEPDIntegrate::reset_dt() {}
 
 void FixEPDIntegrate::setup(int /*vflag*/)
 {
+  // Default largest move: the neighbour cut-off (a move up to it is followed by the next
+  // neighbour-list build and ghost exchange), and less than half of any periodic box length.
+  // Set here, after Neighbor::init().
+  max_move = neighbor->cutneighmax;
+  for (int d = 0; d < 3; d++)
+    if (domain->periodicity[d]) max_move = std::min(max_move, 0.5 * domain->prd[d]);
+  if (max_move_user > 0.0) max_move = max_move_user;
+  if (!(max_move > 0.0)) max_move = HUGE_VAL;
+
   // An atom whose centre lies behind an electrode cannot be placed back unambiguously.
   const int nlocal = atom->nlocal;
   double **x = atom->x;
@@ -491,7 +528,7 @@ void FixEPDIntegrate::setup(int /*vflag*/)
         error->one(FLERR, "{}: atom {} starts inside the electrode {}{} (centre behind the wall)",
                    STYLE, atom->tag[i], "xyz"[w.dim], w.side > 0 ? "lo" : "hi");
   }
-  assemble(atom->x, true);
+  assemble(atom->x, false);
 
   // Atoms starting within hmin of an electrode are deposited at once.
   std::vector<double> events;
@@ -509,7 +546,7 @@ void FixEPDIntegrate::setup(int /*vflag*/)
                                    x[i][2], touched[i]});
     }
   }
-  if (record_events(events) > 0) assemble(atom->x, true);
+  if (record_events(events) > 0) assemble(atom->x, false);
   if (adapt) choose_dt(true);
 }
 
@@ -537,7 +574,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     const int nall = nlocal + atom->nghost;
     for (int i = 0; i < nall; i++)
       for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
-    assemble(xmid, false);
+    assemble(xmid, true);
     advance_free(dt, vnew, disp);
   }
 
@@ -752,7 +789,7 @@ void FixEPDIntegrate::advance_free(double dt, double **vout, double **dx)
 
 void FixEPDIntegrate::end_of_step()
 {
-  assemble(atom->x, true);
+  assemble(atom->x, false);
   if (adapt) choose_dt(false);
   double **x = atom->x;
   double **f = atom->f;

@@ -70,6 +70,7 @@ class FixEPDIntegrate : public Fix {
 
   class FixEPDField *field;
   class PairEPDLubricate *lubricate;
+  class PairEPDVdW *vdw;
   class NeighList *list;
 
   // per-atom persistent state (exchanged with atoms and kept in restarts)
@@ -114,7 +115,7 @@ class FixEPDIntegrate : public Fix {
 
   void grow_scratch();
   void destroy_scratch();
-  void assemble(double **x, bool refresh_status);
+  void assemble(double **x, bool midpoint);
   void advance_free(double dt, double **vout, double **dx);
   void hold_free_contacts(double dt);
   double step_limit(bool at_run_start);

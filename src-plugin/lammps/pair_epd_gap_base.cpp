@@ -78,6 +78,7 @@ void PairEPDGapBase::init_style()
   EPD::require_si_and_spheres(lmp, style);
   neighbor->add_request(this);
   maxrad = EPD::max_radius_per_type(lmp);
+  active.assign(atom->ntypes + 1, std::vector<char>(atom->ntypes + 1, 0));
 }
 
 double PairEPDGapBase::init_one(int i, int j)
@@ -85,6 +86,9 @@ double PairEPDGapBase::init_one(int i, int j)
   if (setflag[i][j] == 0 && !(setflag[i][i] && setflag[j][j]))
     error->all(FLERR, "{}: pair coefficients for types {} {} are not set", style, i, j);
   if ((int) maxrad.size() <= atom->ntypes) maxrad = EPD::max_radius_per_type(lmp);
+  if ((int) active.size() <= atom->ntypes)
+    active.assign(atom->ntypes + 1, std::vector<char>(atom->ntypes + 1, 0));
+  active[i][j] = active[j][i] = 1;
   // Largest centre distance at which two atoms of these types can interact.
   double cut = maxrad[i] + maxrad[j] + epd::pair_cutoff_gap(maxrad[i], maxrad[j], cutoff_factor);
   // A type without atoms (yet) must not make the neighbor cut-off vanish.

@@ -22,16 +22,21 @@ class PairEPDGapBase : public Pair {
 
   void init_style() override;
   double init_one(int, int) override;
+
+  // Whether init_one() was called for this type pair (under pair hybrid: the pairs this
+  // sub-style is assigned to), for fix epd/integrate.
+  bool acts_on_types(int itype, int jtype) const { return active[itype][jtype] != 0; }
   void write_restart(FILE *) override;
   void read_restart(FILE *) override;
   void write_restart_settings(FILE *) override;
   void read_restart_settings(FILE *) override;
 
  protected:
-  std::string style;             // "Pair style epd/..." for messages
-  double cutoff_factor;          // interaction range in units of max(Ri, Rj)
-  double gap_floor;              // hmin
-  std::vector<double> maxrad;    // per-type maximum radius, refreshed by init_style()
+  std::string style;                        // "Pair style epd/..." for messages
+  double cutoff_factor;                     // interaction range in units of max(Ri, Rj)
+  double gap_floor;                         // hmin
+  std::vector<double> maxrad;               // per-type maximum radius, refreshed by init_style()
+  std::vector<std::vector<char>> active;    // type pairs this style was initialised for
 
   virtual void allocate();
   // Parses `cutoff` and `hmin` at arg[iarg]; returns the number of words used, 0 if not one.

@@ -50,13 +50,6 @@ void PairEPDLubricate::init_style()
         FLERR,
         "Pair style epd/lubricate requires ghost atoms store velocity: use comm_modify vel yes");
   resistance_elsewhere = !modify->get_fix_by_style("^epd/integrate").empty();
-  active.assign(atom->ntypes + 1, std::vector<char>(atom->ntypes + 1, 0));
-}
-
-double PairEPDLubricate::init_one(int i, int j)
-{
-  active[i][j] = active[j][i] = 1;
-  return PairEPDGapBase::init_one(i, j);
 }
 
 void PairEPDLubricate::compute(int eflag, int vflag)

@@ -24,17 +24,14 @@ class PairEPDLubricate : public PairEPDGapBase {
   void settings(int, char **) override;
   void coeff(int, char **) override;
   void init_style() override;
-  double init_one(int, int) override;
   double single(int, int, int, int, double, double, double, double &) override;
 
   // For fix epd/integrate, which integrates the lubrication resistance implicitly.
   epd::PairLubrication lubrication() const { return {viscosity, cutoff_factor, gap_floor}; }
-  bool acts_on_types(int itype, int jtype) const { return active[itype][jtype] != 0; }
 
  protected:
   double viscosity;
-  std::vector<std::vector<char>> active;    // type pairs this style was initialised for
-  bool resistance_elsewhere;                // fix epd/integrate applies the force instead
+  bool resistance_elsewhere;    // fix epd/integrate applies the force instead
   void write_style_settings(FILE *) override;
   void read_style_settings(FILE *) override;
 };

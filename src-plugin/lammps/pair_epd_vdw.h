@@ -26,6 +26,12 @@ class PairEPDVdW : public PairEPDGapBase {
   double single(int, int, int, int, double, double, double, double &) override;
   void *extract(const char *, int &) override;
 
+  // For fix epd/integrate, which re-evaluates the attraction at the midpoint of its steps.
+  epd::PairVanDerWaals evaluator(int itype, int jtype) const
+  {
+    return {hamaker[itype][jtype], cutoff_factor, gap_floor};
+  }
+
  protected:
   double **hamaker;
   void allocate() override;
