@@ -39,12 +39,13 @@ from pathlib import Path
 
 import numpy as np
 
+from . import core
+
 REPO = Path(__file__).resolve().parents[2]
 INPUTS = REPO / "inputs"
 BIN = Path(sys.executable).parent
 
 # --- the paper's parameters (section 3.1; they are also the decks' defaults) ------------------
-EPS0 = 8.8541878128e-12
 MU = 1e-3
 EPS_R = 78.0
 ZETA = -1e-3
@@ -54,7 +55,9 @@ RHO_F = 1000.0
 A_H = 5e-20
 HMIN = 4e-10
 HCAP = 1.001                   # case 3b target gap / hmin (capture)
-V_INF = EPS0 * EPS_R * abs(ZETA) * E_FIELD / MU            # Eq 3
+SCENE = core.Scene(efield=E_FIELD, zeta=abs(ZETA), viscosity=MU, rel_permittivity=EPS_R,
+                   particle_density=RHO_P, fluid_density=RHO_F, hamaker=A_H)
+V_INF = core.smoluchowski_speed(SCENE)            # Eq 3, from the C++ core
 
 MAX_EXPLICIT_STEPS = 2_000_000
 ERROR_FLOOR = 1e-17            # exact (0) errors are plotted here
@@ -66,8 +69,8 @@ BENCH_CASE1_RATIO = 100.0
 
 
 def tau0(radius: float) -> float:
-    """Eq 25 with the added mass: rho = rho_p + rho_f / 2."""
-    return 2.0 * (RHO_P + 0.5 * RHO_F) * radius**2 / (9.0 * MU)
+    """Eq 25 with the added mass (rho = rho_p + rho_f / 2), from the C++ core."""
+    return float(core.speed_up_time(SCENE, radius))
 
 
 def mass_eff(radius: float) -> float:
