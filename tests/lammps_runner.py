@@ -23,6 +23,18 @@ MPIEXEC = VENV_BIN / "mpiexec"
 PLUGIN = REPO / "build" / "epdplugin.so"
 
 
+# One 1-um sphere in a 100 um box: the smallest deck that exercises the styles.
+ONE_SPHERE = """units si
+atom_style sphere
+region box block 0 1e-4 0 1e-4 0 1e-4
+create_box 1 box
+create_atoms 1 single 5e-5 5e-5 5e-5
+set atom * diameter 2e-6 density 2500
+comm_modify vel yes
+neighbor 1e-6 bin
+"""
+
+
 @dataclasses.dataclass
 class LammpsResult:
     returncode: int

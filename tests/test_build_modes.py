@@ -7,21 +7,11 @@ import sysconfig
 
 import pytest
 
-from lammps_runner import REPO
+from lammps_runner import ONE_SPHERE, REPO
 
 SITE = sysconfig.get_paths()["purelib"]
 NINJA = REPO / ".venv" / "bin" / "ninja"
-DECK = """
-plugin load {so}
-units si
-atom_style sphere
-region box block 0 1e-4 0 1e-4 0 1e-4
-create_box 1 box
-create_atoms 1 single 5e-5 5e-5 5e-5
-set atom * diameter 2e-6 density 2500
-comm_modify vel yes
-neighbor 1e-6 bin
-pair_style epd/vdw
+DECK = "plugin load {so}\n" + ONE_SPHERE + """pair_style epd/vdw
 pair_coeff * * 5e-20
 fix f all epd/field efield 100 0 0 zeta 1e-3 viscosity 1e-3 permittivity 78
 fix i all epd/integrate log none

@@ -5,18 +5,9 @@ import subprocess
 
 import pytest
 
-from lammps_runner import PLUGIN, REPO, run_lammps
+from lammps_runner import ONE_SPHERE, PLUGIN, REPO, run_lammps
 
-DECK = """
-units si
-atom_style sphere
-region box block 0 1e-4 0 1e-4 0 1e-4
-create_box 1 box
-create_atoms 1 single 5e-5 5e-5 5e-5
-set atom * diameter 2e-6 density 2500
-comm_modify vel yes
-neighbor 1e-6 bin
-pair_style epd/lubricate 1e-3
+DECK = ONE_SPHERE + """pair_style epd/lubricate 1e-3
 pair_coeff * *
 fix field all epd/field efield 100 0 0 zeta 1e-3 viscosity 1e-3 permittivity 78
 run 0

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from . import analyze, core
-from .paper import run_paper_scene
+from .paper import add_var_option, run_paper_scene, var_arguments
 
 VARIANTS = {
     "full model": [],
@@ -42,7 +42,7 @@ def summarize(cost: dict, nclasses: int, vinf: float) -> dict:
 def cmd_ablate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     vinf = core.smoluchowski_speed(core.Scene())
-    overrides = [w for pair in (args.var or []) for w in ("-var", *pair)]
+    overrides = var_arguments(args)
     results = {}
     for name, extra in VARIANTS.items():
         workdir = out / name.replace(" ", "_")
@@ -100,8 +100,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="runs/ablate", help="output folder (default %(default)s)")
     p.add_argument("--xfrac", type=float, default=0.05, help="adaptive step accuracy")
     p.add_argument("--classes", type=int, default=5, help="number of radius classes")
-    p.add_argument("--var", nargs=2, action="append", metavar=("NAME", "VALUE"),
-                   help="override a variable of the paper deck (repeatable), e.g. --var natoms 20")
+    add_var_option(p)
     p.set_defaults(func=cmd_ablate)
 
 

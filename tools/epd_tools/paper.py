@@ -54,9 +54,21 @@ def run_paper_scene(workdir: Path, xfrac: float, ndump: int, extra: list[str]) -
     return cost
 
 
+def add_var_option(parser: argparse.ArgumentParser) -> None:
+    """--var NAME VALUE (repeatable): overrides of the paper deck's index variables."""
+    parser.add_argument("--var", nargs=2, action="append", metavar=("NAME", "VALUE"),
+                        help="override a variable of the paper deck (repeatable), "
+                        "e.g. --var natoms 50")
+
+
+def var_arguments(args: argparse.Namespace) -> list[str]:
+    """The lmp command-line words of the --var options."""
+    return [w for pair in (args.var or []) for w in ("-var", *pair)]
+
+
 def cmd_paper(args: argparse.Namespace) -> int:
     workdir = Path(args.workdir)
-    extra = [w for pair in (args.var or []) for w in ("-var", *pair)]
+    extra = var_arguments(args)
     print(f"epd paper: running {DECK.name} in {workdir} (xfrac {args.xfrac}) ...", flush=True)
     cost = run_paper_scene(workdir, args.xfrac, args.ndump, extra)
     print(f"epd paper: {cost['ndeposited']} particles deposited in {cost['sim_time']:.6g} s "
@@ -79,8 +91,7 @@ def register(subparsers) -> None:
     p.add_argument("--xfrac", type=float, default=0.05,
                    help="accuracy of the adaptive step (default %(default)s)")
     p.add_argument("--ndump", type=int, default=500, help="dump interval in steps")
-    p.add_argument("--var", nargs=2, action="append", metavar=("NAME", "VALUE"),
-                   help="override a deck variable (repeatable), e.g. --var natoms 50")
+    add_var_option(p)
     p.set_defaults(func=cmd_paper)
 
 
