@@ -530,7 +530,8 @@ def test_bad_input_logs_and_options(tmp_path):
 
 # Six particles at distinct (y, z), electrode at x = 0, a strong field (v_inf = 1.4 mm/s) so
 # the run is short; particle 2 is behind particle 1 (same y, z) and lands on it.  The
-# integrator's first steps resolve the speed-up of the large particles (tau0 up to 1.7 ms).
+# integrator is exact for free flight at any step, so a first run of short fixed steps samples
+# the speed-up of the large particles (tau0 up to 1.7 ms) for Fig 3; the adaptive run follows.
 DECK = """\
 units si
 atom_style sphere
@@ -559,9 +560,7 @@ neighbor 1e-5 bin
 neigh_modify every 1 delay 0 check yes
 fix epd all epd/field efield 2e6 0 0 zeta -1e-3 viscosity 1e-3 permittivity 78 &
     fluid_density 1000 wall xlo 0.0
-fix int all epd/integrate adapt 0.05 1e-12 1e-2 deposit freeze hmin 4e-10 log deposition.int.log
-variable ndep equal f_int
-fix stop all halt 1 v_ndep >= 6 error continue
+fix int all epd/integrate deposit freeze hmin 4e-10 log deposition.int.log
 thermo_style custom step time dt f_int
 thermo_modify format float %.17g
 thermo 50
@@ -569,6 +568,12 @@ dump d all custom 2 dump.epd id type radius x y z vx vy vz f_int
 dump_modify d time yes sort id format float %.17g
 dump d2 all custom 50 dump.notime id type radius x y z vx vy vz f_int
 dump_modify d2 sort id format float %.17g
+timestep 1e-4
+run 100 post no
+unfix int
+fix int all epd/integrate adapt 0.05 1e-12 1e-2 deposit freeze hmin 4e-10 log deposition.int.log
+variable ndep equal f_int
+fix stop all halt 1 v_ndep >= 6 error continue
 run 100000
 """
 E_FIELD, RADII = 2e6, np.array([20, 10, 50, 5, 30, 15]) * 1e-6

@@ -50,9 +50,9 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     inertia(true), temperature(0.0), seed(0), log_fp(nullptr), cg_tol(1e-14), cg_maxiter(500),
     field(nullptr), lubricate(nullptr), vdw(nullptr), list(nullptr), deposit_time(nullptr),
     touched(nullptr), previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr),
-    fext(nullptr), vterm(nullptr), cg_x(nullptr), cg_r(nullptr), cg_z(nullptr), cg_p(nullptr),
-    cg_q(nullptr), vnew(nullptr), disp(nullptr), half(nullptr), xmid(nullptr),
-    resistance_varies(false), comm_mode(COMM_STATUS), comm_vec(nullptr), last_cg_iterations(0),
+    fext(nullptr), fheld(nullptr), fstiff(nullptr), vterm(nullptr), vnew(nullptr), disp(nullptr), half(nullptr),
+    xmid(nullptr), resistance_varies(false), host(this), comm_mode(COMM_STATUS), comm_width(3),
+    comm_vec(nullptr), comm_flat(nullptr), last_cg_iterations(0),
     last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0),
     max_move(0.0), max_move_user(0.0), last_clamped(0)
 {
@@ -60,14 +60,15 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
   scalar_flag = 1;
   extscalar = 0;
   vector_flag = 1;
-  size_vector = 7;
+  size_vector = 9;
   extvector = 0;
   global_freq = 1;
   peratom_flag = 1;
   size_peratom_cols = 0;
   peratom_freq = 1;
   restart_peratom = 1;
-  comm_forward = 3;
+  comm_forward = 6;
+  comm_reverse = 3;
   nevery = 1;
 
   log_name = std::string("deposition.") + id + ".log";
@@ -215,9 +216,7 @@ void FixEPDIntegrate::destroy_scratch()
 {
   memory->destroy(status);
   memory->destroy(resistance);
-  for (double ***vec :
-       {&fext, &vterm, &cg_x, &cg_r, &cg_z, &cg_p, &cg_q, &vnew, &disp, &half, &xmid})
-    memory->destroy(*vec);
+  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vnew, &disp, &half, &xmid}) memory->destroy(*vec);
 }
 
 void FixEPDIntegrate::grow_scratch()
@@ -227,15 +226,60 @@ void FixEPDIntegrate::grow_scratch()
   destroy_scratch();
   memory->create(status, nmax_scratch, "epd/integrate:status");
   memory->create(resistance, nmax_scratch, 6, "epd/integrate:resistance");
-  for (double ***vec :
-       {&fext, &vterm, &cg_x, &cg_r, &cg_z, &cg_p, &cg_q, &vnew, &disp, &half, &xmid})
+  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vnew, &disp, &half, &xmid})
     memory->create(*vec, nmax_scratch, 3, "epd/integrate:scratch");
 }
 
 /* ----------------------------------------------------------------------------------------------
-   The linear system of the coming step, from the state at the end of the current one:
-   self-resistances, explicit forces (plus lubrication with atoms of known velocity), the list
-   of lubricated pairs of two free atoms, and terminal velocities for the step control.
+   Whether free atom i can hold a contact with atom j: with deposit freeze a free atom meeting
+   a deposited (frozen) one deposits instead; with deposit contact every partner holds.
+------------------------------------------------------------------------------------------------- */
+
+bool FixEPDIntegrate::contact_partner(int /*i*/, int j) const
+{
+  if (status[j] == PRESCRIBED || status[j] == PRESCRIBED + DEPOSITED) return true;
+  if (!is_free(status[j])) return false;
+  return deposit_mode == DEPOSIT_CONTACT || !is_deposited(status[j]);
+}
+
+// Pairs (free i, any j) within reach of an interaction or a contact at the start of the step,
+// with a margin of the neighbour skin for the midpoint pass.
+void FixEPDIntegrate::find_near_pairs()
+{
+  near.clear();
+  if (!list) return;
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int *type = atom->type;
+  const double skin = neighbor->skin;
+  const epd::PairLubrication lub = lubricate ? lubricate->lubrication() : epd::PairLubrication();
+  for (int ii = 0; ii < list->inum; ii++) {
+    const int i = list->ilist[ii];
+    if (!is_free(status[i])) continue;
+    const int *jlist = list->firstneigh[i];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+      if (r == 0.0) continue;
+      const double gap = r - radius[i] - radius[j];
+      const double reach = gap - skin;
+      bool within = reach <= range_factor * std::max(radius[i], radius[j]);
+      if (lubricate && lubricate->acts_on_types(type[i], type[j]))
+        within = within || lub.acts(radius[i], radius[j], reach);
+      if (vdw && vdw->acts_on_types(type[i], type[j]))
+        within = within || vdw->evaluator(type[i], type[j]).acts(radius[i], radius[j], reach);
+      if (!within) continue;
+      near.push_back({i, j, gap <= 1.5 * deposit_gap && contact_partner(i, j)});
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------------------------------
+   The linear system of a step, at positions x (the start of the step, or its midpoint):
+   self-resistances, explicit forces (plus lubrication with atoms of known velocity), the
+   lubricated pairs of two free atoms, the contacts, and terminal velocities for the step
+   control. The lubrication of a touching pair is replaced by its contact constraint.
 ------------------------------------------------------------------------------------------------- */
 
 void FixEPDIntegrate::assemble(double **x, bool midpoint)
@@ -258,7 +302,9 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     }
     comm_mode = COMM_STATUS;
     comm->forward_comm(this, 1);
+    find_near_pairs();
   }
+  free_flag.assign(nlocal, 0);
 
   const epd::FieldParameters &fp = field->field_parameters();
   const epd::WallLubrication &wall = field->wall_lubrication();
@@ -266,6 +312,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     for (int k = 0; k < 6; k++) resistance[i][k] = 0.0;
     for (int d = 0; d < 3; d++) fext[i][d] = 0.0;
     if (!is_free(status[i])) continue;
+    free_flag[i] = 1;
     const double gamma = epd::stokes_resistance(fp.viscosity, radius[i]);
     for (int d = 0; d < 3; d++) {
       resistance[i][d] = gamma;
@@ -280,70 +327,77 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
 
   // At the midpoint, the van der Waals attraction (explicit, steep near contact) is taken at the
   // midpoint too, which makes a capture second order like the lubrication.
-  if (midpoint && vdw && list) {
+  if (midpoint && vdw) {
     double **x0 = atom->x;
-    for (int ii = 0; ii < list->inum; ii++) {
-      const int i = list->ilist[ii];
-      if (!is_free(status[i])) continue;
-      const int *jlist = list->firstneigh[i];
-      for (int jj = 0; jj < list->numneigh[i]; jj++) {
-        const int j = jlist[jj] & NEIGHMASK;
-        if (!vdw->acts_on_types(type[i], type[j])) continue;
-        const epd::PairVanDerWaals pair = vdw->evaluator(type[i], type[j]);
-        for (int k = 0; k < 2; k++) {
-          double **pos = (k == 0) ? x : x0;
-          const double sign = (k == 0) ? 1.0 : -1.0;
-          const double del[3] = {pos[i][0] - pos[j][0], pos[i][1] - pos[j][1],
-                                 pos[i][2] - pos[j][2]};
-          const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-          const double gap = r - radius[i] - radius[j];
-          if (r == 0.0 || !pair.acts(radius[i], radius[j], gap)) continue;
-          const double fpair = pair.force_over_r(radius[i], radius[j], gap, r);
-          for (int d = 0; d < 3; d++) fext[i][d] += sign * fpair * del[d];
-        }
+    for (const NearPair &p : near) {
+      const int i = p.i, j = p.j;
+      if (!vdw->acts_on_types(type[i], type[j])) continue;
+      const epd::PairVanDerWaals pair = vdw->evaluator(type[i], type[j]);
+      for (int k = 0; k < 2; k++) {
+        double **pos = (k == 0) ? x : x0;
+        const double sign = (k == 0) ? 1.0 : -1.0;
+        const double del[3] = {pos[i][0] - pos[j][0], pos[i][1] - pos[j][1],
+                               pos[i][2] - pos[j][2]};
+        const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+        const double gap = r - radius[i] - radius[j];
+        if (r == 0.0 || !pair.acts(radius[i], radius[j], gap)) continue;
+        const double fpair = pair.force_over_r(radius[i], radius[j], gap, r);
+        for (int d = 0; d < 3; d++) fext[i][d] += sign * fpair * del[d];
       }
     }
   }
 
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) fheld[i][d] = fstiff[i][d] = fext[i][d];
   couplings.clear();
-  if (list && lubricate) {
-    const epd::PairLubrication lub = lubricate->lubrication();
-    for (int ii = 0; ii < list->inum; ii++) {
-      const int i = list->ilist[ii];
-      if (!is_free(status[i])) continue;
-      const int *jlist = list->firstneigh[i];
-      for (int jj = 0; jj < list->numneigh[i]; jj++) {
-        const int j = jlist[jj] & NEIGHMASK;
-        if (!lubricate->acts_on_types(type[i], type[j])) continue;
-        const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-        const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-        const double gap = r - radius[i] - radius[j];
-        if (r == 0.0 || !lub.acts(radius[i], radius[j], gap)) continue;
-        const double beta = lub.resistance(radius[i], radius[j], gap);
-        const double n[3] = {del[0] / r, del[1] / r, del[2] / r};
-        double *a = resistance[i];
-        a[0] += beta * n[0] * n[0];
-        a[1] += beta * n[1] * n[1];
-        a[2] += beta * n[2] * n[2];
-        a[3] += beta * n[0] * n[1];
-        a[4] += beta * n[0] * n[2];
-        a[5] += beta * n[1] * n[2];
-        if (is_free(status[j])) {
-          couplings.push_back({i, j, beta, {n[0], n[1], n[2]}});
-        } else {
-          // A neighbour of known velocity (deposited, or outside the group) drags along.
-          const double vn = n[0] * v[j][0] + n[1] * v[j][1] + n[2] * v[j][2];
-          for (int d = 0; d < 3; d++) fext[i][d] += beta * vn * n[d];
+  const epd::PairLubrication lub = lubricate ? lubricate->lubrication() : epd::PairLubrication();
+  for (const NearPair &p : near) {
+    const int i = p.i, j = p.j;
+    const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+    const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+    if (r == 0.0) continue;
+    const double gap = r - radius[i] - radius[j];
+    const double n[3] = {del[0] / r, del[1] / r, del[2] / r};
+    // The adhesion that holds a touching pair is internal to it: cancelled while the contact
+    // holds. The van der Waals force is taken at the midpoint and its capture resolved by the
+    // gap bound, so it is left out of the stiffness estimate.
+    if (vdw && vdw->acts_on_types(type[i], type[j])) {
+      const epd::PairVanDerWaals pair = vdw->evaluator(type[i], type[j]);
+      if (pair.acts(radius[i], radius[j], gap)) {
+        const double fpair = pair.force_over_r(radius[i], radius[j], gap, r);
+        for (int d = 0; d < 3; d++) {
+          if (p.touching) fheld[i][d] -= fpair * del[d];
+          fstiff[i][d] -= fpair * del[d];
         }
       }
     }
+    if (p.touching) continue;
+    if (!lubricate || !lubricate->acts_on_types(type[i], type[j])) continue;
+    if (!lub.acts(radius[i], radius[j], gap)) continue;
+    const double beta = lub.resistance(radius[i], radius[j], gap);
+    double *a = resistance[i];
+    a[0] += beta * n[0] * n[0];
+    a[1] += beta * n[1] * n[1];
+    a[2] += beta * n[2] * n[2];
+    a[3] += beta * n[0] * n[1];
+    a[4] += beta * n[0] * n[2];
+    a[5] += beta * n[1] * n[2];
+    if (is_free(status[j])) {
+      couplings.push_back({i, j, beta, {n[0], n[1], n[2]}});
+    } else {
+      // A neighbour of known velocity (deposited, or outside the group) drags along.
+      const double vn = n[0] * v[j][0] + n[1] * v[j][1] + n[2] * v[j][2];
+      for (int d = 0; d < 3; d++) {
+        fext[i][d] += beta * vn * n[d];
+        fheld[i][d] += beta * vn * n[d];
+        fstiff[i][d] += beta * vn * n[d];
+      }
+    }
   }
-  coupled.clear();
-  for (const Coupling &c : couplings)
-    if (coupled.empty() || coupled.back() != c.i) coupled.push_back(c.i);
   bigint ncoupled = couplings.size();
   MPI_Allreduce(&ncoupled, &ncoupled_global, 1, MPI_LMP_BIGINT, MPI_SUM, world);
-  ncoupled_global /= 2;    // the full list holds each pair twice
+  ncoupled_global /= 2;    // both sides hold each pair
+  add_contacts(x, midpoint);
 
   steps.resize(nlocal);
   for (int i = 0; i < nlocal; i++) {
@@ -356,21 +410,95 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     const double a3[3][3] = {{a[0], a[3], a[4]}, {a[3], a[1], a[5]}, {a[4], a[5], a[2]}};
     const double mass = inertia ? rmass[i] + epd::added_mass(radius[i], fp.fluid_density) : 0.0;
     steps[i] = epd::ExponentialStep(a3, mass);
-    steps[i].terminal(fext[i], vterm[i]);
+    steps[i].terminal(fheld[i], vterm[i]);
   }
 }
 
 /* ----------------------------------------------------------------------------------------------
-   Largest step allowed on this rank: no free atom moves more than xfrac of its radius, closes
-   more than xfrac of a gap (electrode or interacting neighbour), or outruns the stiffness of its
-   explicit forces (secant estimate from the last step).
+   Contacts of the step: pairs (free-free, stored on the side of the lower ID; free with an atom
+   of known velocity) and, with deposit contact, the electrode planes. A contact touching at the
+   start of the step (gap <= 1.5 hmin) starts active; the others within reach are candidates
+   that become active if the step would close them below hmin. An active contact ends the step
+   at the gap hmin (an overlap is pushed out to it) along the line of centres predicted for the
+   end of the step, e: e . (r0 + dx_i - dx_j) = Ri + Rj + hmin. Then |r0 + d| >= e . (r0 + d):
+   a held pair never overlaps, and its gap errs by |d - d_predicted|^2 / (2r) only.
+------------------------------------------------------------------------------------------------- */
+
+void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
+{
+  contacts.clear();
+  double **x0 = atom->x;
+  double **v = atom->v;
+  const double *radius = atom->radius;
+  const tagint *tag = atom->tag;
+  const int *type = atom->type;
+  for (const NearPair &p : near) {
+    const int i = p.i, j = p.j;
+    if (!contact_partner(i, j)) continue;
+    const bool pair = is_free(status[j]);
+    if (pair && tag[i] >= tag[j]) continue;
+    if (deposit_mode == DEPOSIT_FREEZE && is_deposited(status[i])) continue;
+    // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
+    // predicted for the end of the step (2 r - r0).
+    double del0[3], del[3], end[3];
+    for (int d = 0; d < 3; d++) {
+      del0[d] = x0[i][d] - x0[j][d];
+      del[d] = x[i][d] - x[j][d];
+      end[d] = 2.0 * del[d] - del0[d];
+    }
+    const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+    const double rend = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
+    if (r == 0.0 || rend == 0.0) continue;
+    epd::Contact c;
+    c.i = i;
+    c.j = j;
+    c.kind = pair ? epd::ContactKind::Pair : epd::ContactKind::Fixed;
+    for (int d = 0; d < 3; d++) {
+      c.n[d] = end[d] / rend;
+      c.na[d] = del[d] / r;
+    }
+    const double hold = radius[i] + radius[j] + deposit_gap;
+    c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
+    if (!pair) c.partner_vn = c.n[0] * v[j][0] + c.n[1] * v[j][1] + c.n[2] * v[j][2];
+    c.touching = p.touching;
+    const double gap = r - radius[i] - radius[j];
+    if (vdw && vdw->acts_on_types(type[i], type[j])) {
+      const epd::PairVanDerWaals law = vdw->evaluator(type[i], type[j]);
+      if (law.acts(radius[i], radius[j], gap))
+        c.adhesion = -law.force_over_r(radius[i], radius[j], gap, r) * r;
+    }
+    contacts.push_back(c);
+  }
+  if (deposit_mode != DEPOSIT_CONTACT) return;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    for (const FixEPDField::Wall &w : field->wall_list()) {
+      const double gap0 = w.side * (x0[i][w.dim] - w.coord) - radius[i];
+      if (gap0 > range_factor * radius[i]) continue;
+      epd::Contact c;
+      c.i = i;
+      c.kind = epd::ContactKind::Wall;
+      c.n[w.dim] = c.na[w.dim] = w.side;
+      c.closing = deposit_gap - gap0;
+      c.touching = gap0 <= 1.5 * deposit_gap;
+      contacts.push_back(c);
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------------------------------
+   Largest step allowed on this rank. Free flight under constant forces is exact, so the step
+   follows only what changes the forces and resistances: no free atom closes more than xfrac
+   of its gap to an electrode or an interacting neighbour, no held pair turns by more than
+   xfrac of a radius, no atom outruns the stiffness of its explicit forces (secant estimate
+   from the last step), and no atom moves more than half the neighbour skin (so no pair is
+   met that the neighbour lists do not hold).
 ------------------------------------------------------------------------------------------------- */
 
 double FixEPDIntegrate::step_limit(bool at_run_start)
 {
   double **x = atom->x;
   double **v = atom->v;
-  double **f = atom->f;
   const double *radius = atom->radius;
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
@@ -385,49 +513,35 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
     }
   };
 
+  // Terminal velocities (of the forces with held adhesion cancelled) anticipate a change of
+  // speed.
   forward_vec3(vterm);
 
-  // Terminal velocities for the speed bound: along the normal of a pair held together by
-  // hold_free_contacts() a particle moves with its partner, whatever the attraction between them.
-  double **vfree = cg_z;
-  for (int i = 0; i < nlocal; i++) {
-    for (int d = 0; d < 3; d++) vfree[i][d] = vterm[i][d];
-    if (deposit_mode != DEPOSIT_FREEZE || !list || !is_free(status[i])) continue;
-    const int *jlist = list->firstneigh[i];
-    for (int jj = 0; jj < list->numneigh[i]; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
-      if (is_deposited(status[j])) continue;
-      double n[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-      const double r = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-      if (r == 0.0 || r - radius[i] - radius[j] > (1.0 + xfrac) * deposit_gap) continue;
-      for (double &c : n) c /= r;
-      const double excess = (vfree[i][0] - v[j][0]) * n[0] + (vfree[i][1] - v[j][1]) * n[1] +
-                            (vfree[i][2] - v[j][2]) * n[2];
-      for (int d = 0; d < 3; d++) vfree[i][d] -= excess * n[d];
-    }
-  }
-
+  const double skin = neighbor->skin;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
-    const double speed = std::max(
-        sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
-        sqrt(vfree[i][0] * vfree[i][0] + vfree[i][1] * vfree[i][1] + vfree[i][2] * vfree[i][2]));
-    consider(epd::step_bound(xfrac, radius[i], speed), tag[i], LIMIT_RADIUS);
+    const double speed =
+        std::max(sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
+                 sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] +
+                      vterm[i][2] * vterm[i][2]));
+    if (skin > 0.0) consider(epd::step_bound(0.5, skin, speed), tag[i], LIMIT_SKIN);
     for (const FixEPDField::Wall &w : field->wall_list()) {
       // Closing allowed per step: xfrac of the gap, but never less than xfrac*hmin, so that a
       // gap collapsing under attraction is crossed in a few steps instead of ever more.
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
+      if (deposit_mode == DEPOSIT_CONTACT && gap <= 1.5 * deposit_gap) continue;    // held
       const double closing = std::max({0.0, -w.side * v[i][w.dim], -w.side * vterm[i][w.dim]});
       consider(epd::step_bound(xfrac, std::max(gap, deposit_gap), closing), tag[i], LIMIT_WALL);
     }
-    // Secant stiffness of the explicit forces and the resistance along the direction in which
-    // they changed (a stiff contact along a lubricated normal relaxes slowly). What a step used
-    // is kept, so that the first step of a restarted or continued run is the same.
+    // Secant stiffness of the explicit forces (but van der Waals, see assemble()) and the
+    // resistance along the direction in which they changed (a stiff contact along a
+    // lubricated normal relaxes slowly). What a step used is kept, so that the first step of a
+    // restarted or continued run is the same.
     double *prev = previous[i];
     if (prev[6] > 0.0 && !at_run_start) {
       double dx2 = 0.0, df2 = 0.0, df[3];
       for (int d = 0; d < 3; d++) {
-        df[d] = f[i][d] - prev[3 + d];
+        df[d] = fstiff[i][d] - prev[3 + d];
         dx2 += (x[i][d] - prev[d]) * (x[i][d] - prev[d]);
         df2 += df[d] * df[d];
       }
@@ -441,38 +555,35 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
         prev[8] = (df[0] * adf[0] + df[1] * adf[1] + df[2] * adf[2]) / df2;
       }
     }
-    if (prev[7] > 0.0) {
+    if (prev[7] > 0.0 && !constrained[i]) {    // a held atom's stiff forces are balanced
       const double stiffness = prev[7];
       const double relax = std::max(prev[8] / stiffness, sqrt(steps[i].mass / stiffness));
       consider(xfrac * relax, tag[i], LIMIT_STIFFNESS);
     }
   }
 
-  if (list) {
-    for (int ii = 0; ii < list->inum; ii++) {
-      const int i = list->ilist[ii];
-      if (!is_free(status[i])) continue;
-      const int *jlist = list->firstneigh[i];
-      for (int jj = 0; jj < list->numneigh[i]; jj++) {
-        const int j = jlist[jj] & NEIGHMASK;
-        const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-        const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-        const double gap = r - radius[i] - radius[j];
-        if (r == 0.0 || gap > range_factor * std::max(radius[i], radius[j])) continue;
-        // Pairs held at hmin by hold_free_contacts() need no resolving.
-        if (deposit_mode == DEPOSIT_FREEZE && !is_deposited(status[j]) &&
-            gap <= (1.0 + xfrac) * deposit_gap)
-          continue;
-        double now = 0.0, terminal = 0.0;
-        for (int d = 0; d < 3; d++) {
-          now += (v[i][d] - v[j][d]) * del[d] / r;
-          terminal += (vterm[i][d] - vterm[j][d]) * del[d] / r;
-        }
-        consider(
-            epd::step_bound(xfrac, std::max(gap, deposit_gap), std::max({0.0, -now, -terminal})),
-            tag[i], LIMIT_PAIR);
-      }
+  for (const NearPair &p : near) {
+    const int i = p.i, j = p.j;
+    const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+    const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+    const double gap = r - radius[i] - radius[j];
+    if (r == 0.0 || gap > range_factor * std::max(radius[i], radius[j])) continue;
+    double now = 0.0, terminal = 0.0, rel[3];
+    for (int d = 0; d < 3; d++) {
+      rel[d] = v[i][d] - v[j][d];
+      now += rel[d] * del[d] / r;
+      terminal += (vterm[i][d] - vterm[j][d]) * del[d] / r;
     }
+    if (p.touching) {
+      // A held pair keeps its gap; its line of centres turns by at most xfrac of a radius.
+      double slide2 = 0.0;
+      for (int d = 0; d < 3; d++) slide2 += (rel[d] - now * del[d] / r) * (rel[d] - now * del[d] / r);
+      consider(epd::step_bound(xfrac, std::min(radius[i], radius[j]), sqrt(slide2)), tag[i],
+               LIMIT_SLIDE);
+      continue;
+    }
+    consider(epd::step_bound(xfrac, std::max(gap, deposit_gap), std::max({0.0, -now, -terminal})),
+             tag[i], LIMIT_PAIR);
   }
   return limit;
 }
@@ -564,7 +675,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
 
   // Pass 1 with the resistances at the start of the step; pass 2 with those at its midpoint,
   // which makes the position-dependent lubrication second order in the step.
-  advance_free(dt, vnew, disp);
+  advance_free(dt);
   if (resistance_varies) {
     for (int i = 0; i < nlocal; i++) {
       const double scale = is_free(status[i]) ? 0.5 : (status[i] == PRESCRIBED ? 0.5 * dt : 0.0);
@@ -575,7 +686,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     for (int i = 0; i < nall; i++)
       for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
     assemble(xmid, true);
-    advance_free(dt, vnew, disp);
+    advance_free(dt);
   }
 
   const double kT = force->boltz * temperature;
@@ -589,7 +700,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
       continue;
     }
     for (int d = 0; d < 3; d++) v[i][d] = vnew[i][d];
-    if (kT > 0.0) {
+    // Brownian increments of the self-resistance; held atoms move with their constraints.
+    if (kT > 0.0 && !constrained[i]) {
       double normals[6], dv[3], dxt[3];
       epd::counter_normals6(seed, (std::uint64_t) tag[i], (std::uint64_t) update->ntimestep,
                             normals);
@@ -600,8 +712,6 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
       }
     }
   }
-
-  if (deposit_mode == DEPOSIT_FREEZE) hold_free_contacts(dt);
 
   // Safeguard of very large fixed steps (as fix nve/limit): no atom moves more than max_move
   // in one step, so none jumps past the neighbour lists or out of a periodic box.
@@ -615,52 +725,52 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     nclamped++;
   }
   MPI_Allreduce(&nclamped, &last_clamped, 1, MPI_INT, MPI_SUM, world);
+  forward_vec3(disp);    // deposited partners move too with deposit contact (frozen: zero)
 
   // Deposition events: the first time within the step at which the gap to an electrode or to a
-  // deposited atom reaches hmin (linear in the step's displacement).
+  // deposited atom reaches hmin (linear in the step's displacement). A contact holds the gap at
+  // hmin to round-off, hence the small tolerance with deposit contact.
+  const double reach = deposit_gap * (deposit_mode == DEPOSIT_CONTACT ? 1.0 + 1e-6 : 1.0);
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
     double *dxi = disp[i];
     double first = 2.0, what = 0.0;
-    if (deposit_time[i] < 0.0 || deposit_mode == DEPOSIT_FREEZE) {
+    auto locate = [&](double g0, double g1, double partner) {
+      if (g1 > reach) return;
+      const double s = (g0 > deposit_gap && g0 > g1) ? std::min(1.0, (g0 - deposit_gap) / (g0 - g1))
+                                                     : 0.0;
+      if (s < first) {
+        first = s;
+        what = partner;
+      }
+    };
+    if (deposit_time[i] < 0.0) {
       for (const FixEPDField::Wall &w : field->wall_list()) {
         const double g0 = w.side * (x[i][w.dim] - w.coord) - radius[i];
-        const double g1 = g0 + w.side * dxi[w.dim];
-        if (g1 > deposit_gap) continue;
-        const double s = (g0 > deposit_gap) ? (g0 - deposit_gap) / (g0 - g1) : 0.0;
-        if (s < first) {
-          first = s;
-          what = -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1));
-        }
+        locate(g0, g0 + w.side * dxi[w.dim], -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1)));
       }
-      if (list) {
-        const int *jlist = list->firstneigh[i];
-        for (int jj = 0; jj < list->numneigh[i]; jj++) {
-          const int j = jlist[jj] & NEIGHMASK;
-          if (!is_deposited(status[j])) continue;
-          double r0 = 0.0, r1 = 0.0;
-          for (int d = 0; d < 3; d++) {
-            const double del = x[i][d] - x[j][d];
-            r0 += del * del;
-            r1 += (del + dxi[d]) * (del + dxi[d]);
-          }
-          const double g0 = sqrt(r0) - radius[i] - radius[j];
-          const double g1 = sqrt(r1) - radius[i] - radius[j];
-          if (g1 > deposit_gap) continue;
-          const double s = (g0 > deposit_gap) ? (g0 - deposit_gap) / (g0 - g1) : 0.0;
-          if (s < first) {
-            first = s;
-            what = (double) atom->tag[j];
-          }
+      for (const NearPair &p : near) {
+        if (p.i != i || !is_deposited(status[p.j])) continue;
+        const int j = p.j;
+        double r0 = 0.0, r1 = 0.0;
+        for (int d = 0; d < 3; d++) {
+          const double del = x[i][d] - x[j][d];
+          const double del1 = del + dxi[d] - disp[j][d];
+          r0 += del * del;
+          r1 += del1 * del1;
         }
+        locate(sqrt(r0) - radius[i] - radius[j], sqrt(r1) - radius[i] - radius[j],
+               (double) tag[j]);
       }
     }
-    if (first <= 1.0 && deposit_time[i] < 0.0) {
+    if (first <= 1.0) {
       deposit_time[i] = t_start + first * dt;
       touched[i] = what;
       if (deposit_mode == DEPOSIT_FREEZE) {
+        // Frozen at the located position; a held atom completes the step with its partners,
+        // which have moved along (a small overshoot, within the gap bound of the step).
         for (int d = 0; d < 3; d++) {
-          dxi[d] *= first;
+          if (!constrained[i]) dxi[d] *= first;
           v[i][d] = 0.0;
         }
       }
@@ -679,111 +789,36 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
   record_events(events);
 }
 
-/* ----------------------------------------------------------------------------------------------
-   With deposit freeze, two free particles that meet stick without overlapping: the step's
-   displacements are projected so that no free-free gap closes below hmin (simultaneous Jacobi
-   sweeps, the correction shared in inverse proportion to the Stokes resistance), and the
-   velocities follow the projection. Their approach is then not resolved by tiny steps and the
-   stiff contact force never acts; the pair drifts on together.
-------------------------------------------------------------------------------------------------- */
-
-void FixEPDIntegrate::hold_free_contacts(double /*dt*/)
-{
-  if (!list) return;
-  double **x = atom->x;
-  double **v = atom->v;
-  const double *radius = atom->radius;
-  const int nlocal = atom->nlocal;
-
-  // The change of the gap of pair (i, j) over the step along the current line of centres
-  // (linear in the displacements, so a large step cannot carry one particle through the
-  // other), its gap now, and i's share of a correction.
-  auto held_pair = [&](int i, int j, double n[3], double &gap, double &change, double &share) {
-    if (is_deposited(status[j])) return false;    // a deposition event instead
-    for (int d = 0; d < 3; d++) n[d] = x[i][d] - x[j][d];
-    const double r = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    gap = r - radius[i] - radius[j];
-    if (r == 0.0 || gap > range_factor * std::max(radius[i], radius[j])) return false;
-    for (int d = 0; d < 3; d++) n[d] /= r;
-    change = 0.0;
-    for (int d = 0; d < 3; d++) change += (disp[i][d] - disp[j][d]) * n[d];
-    share = is_free(status[j]) ? radius[j] / (radius[i] + radius[j]) : 1.0;
-    return true;
-  };
-
-  for (int sweep = 0; sweep < 50; sweep++) {
-    forward_vec3(disp);
-    int active = 0;
-    for (int i = 0; i < nlocal; i++) {
-      for (int d = 0; d < 3; d++) half[i][d] = 0.0;
-      if (!is_free(status[i])) continue;
-      const int *jlist = list->firstneigh[i];
-      for (int jj = 0; jj < list->numneigh[i]; jj++) {
-        double n[3], gap, change, share;
-        if (!held_pair(i, jlist[jj] & NEIGHMASK, n, gap, change, share)) continue;
-        // Stop the approach at hmin; a pair that starts closer (overlapping) is not pushed
-        // apart, only kept from closing further. 1e-9 slack against endless round-off sweeps.
-        const double deficit = std::min(gap, deposit_gap) - (gap + change);
-        if (deficit <= 0.0) continue;
-        for (int d = 0; d < 3; d++) half[i][d] += (1.0 + 1e-9) * deficit * share * n[d];
-        active = 1;
-      }
-    }
-    for (int i = 0; i < nlocal; i++)
-      for (int d = 0; d < 3; d++) disp[i][d] += half[i][d];
-    int any = 0;
-    MPI_Allreduce(&active, &any, 1, MPI_INT, MPI_MAX, world);
-    if (!any) break;
-  }
-
-  // Velocities: a held pair keeps no approaching normal velocity (an inelastic contact).
-  for (int i = 0; i < nlocal; i++)
-    for (int d = 0; d < 3; d++) cg_p[i][d] = v[i][d];
-  forward_vec3(cg_p);
-  for (int i = 0; i < nlocal; i++) {
-    for (int d = 0; d < 3; d++) half[i][d] = 0.0;
-    if (!is_free(status[i])) continue;
-    const int *jlist = list->firstneigh[i];
-    for (int jj = 0; jj < list->numneigh[i]; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
-      double n[3], gap, change, share;
-      if (!held_pair(i, j, n, gap, change, share)) continue;
-      if (gap + change > std::min(gap, deposit_gap) * (1.0 + 1e-6) + 1e-6 * deposit_gap) continue;
-      double approach = 0.0;
-      for (int d = 0; d < 3; d++) approach += (cg_p[i][d] - cg_p[j][d]) * n[d];
-      if (approach >= 0.0) continue;
-      for (int d = 0; d < 3; d++) half[i][d] -= share * approach * n[d];
-    }
-  }
-  for (int i = 0; i < nlocal; i++)
-    for (int d = 0; d < 3; d++) v[i][d] += half[i][d];
-}
-
-// New velocities (vout) and displacements (dx) of the free atoms for the assembled system.
-void FixEPDIntegrate::advance_free(double dt, double **vout, double **dx)
+// New velocities (vnew) and displacements (disp) of the free atoms for the assembled system.
+void FixEPDIntegrate::advance_free(double dt)
 {
   const int nlocal = atom->nlocal;
-  for (int i = 0; i < nlocal; i++)
-    if (is_free(status[i])) steps[i].set_step(dt);
-
-  // The coupled system fixes the new velocities; the force each atom then feels over the step
-  // includes the lubrication of its moving neighbours at those velocities.
-  if (ncoupled_global > 0) {
-    solve_coupled(dt);
-    coupled_product(cg_x, cg_q);
-  } else {
-    last_cg_iterations = 0;
-    last_cg_residual = 0.0;
-  }
   for (int i = 0; i < nlocal; i++) {
+    if (free_flag[i]) steps[i].set_step(dt);
     for (int d = 0; d < 3; d++) {
-      vout[i][d] = atom->v[i][d];
-      dx[i][d] = 0.0;
+      vnew[i][d] = atom->v[i][d];    // atoms not integrated here keep theirs and do not move
+      disp[i][d] = 0.0;
     }
-    if (!is_free(status[i])) continue;
-    double g[3];
-    for (int d = 0; d < 3; d++) g[d] = fext[i][d] + (ncoupled_global > 0 ? cg_q[i][d] : 0.0);
-    steps[i].advance(g, vout[i], dx[i]);
+  }
+  solver.tol = cg_tol;
+  solver.debug = getenv("EPD_DEBUG") && update->ntimestep >= atol(getenv("EPD_DEBUG"));
+  solver.advance(host, nlocal, nlocal + atom->nghost, dt, steps, free_flag.data(), atom->v, fext,
+                 couplings, contacts, vnew, disp, constrained);
+  last_cg_iterations = solver.iterations;
+  last_cg_residual = solver.residual;
+  if (getenv("EPD_DEBUG") && update->ntimestep >= atol(getenv("EPD_DEBUG"))) {
+    for (const epd::Contact &c : contacts)
+      if (c.active || c.touching) {
+        for (int a : {c.i, c.j}) if (a >= 0 && a < atom->nlocal)
+          utils::logmesg(lmp, "   atom {} fext {} {} {} A {} {} {} {} {} {} x {} {} {}\n", atom->tag[a], fext[a][0], fext[a][1], fext[a][2],
+             resistance[a][0], resistance[a][1], resistance[a][2], resistance[a][3], resistance[a][4], resistance[a][5], atom->x[a][0], atom->x[a][1], atom->x[a][2]);
+      }
+    for (const epd::Contact &c : contacts)
+      if (c.active || c.touching)
+        utils::logmesg(lmp, "   net on i {} {} {} n {} {} {}\n", fext[c.i][0] + c.adhesion * c.n[0], fext[c.i][1] + c.adhesion * c.n[1], fext[c.i][2] + c.adhesion * c.n[2], c.n[0], c.n[1], c.n[2]),
+        utils::logmesg(lmp, "step {} dt {} contact {}-{} kind {} touch {} act {} closing {} lambda {} adh {} vi {} {} {} dxi {} {} {}\n",
+                       update->ntimestep, dt, atom->tag[c.i], c.j >= 0 ? atom->tag[c.j] : -1, (int) c.kind, c.touching, c.active,
+                       c.closing, c.lambda, c.adhesion, vnew[c.i][0], vnew[c.i][1], vnew[c.i][2], disp[c.i][0], disp[c.i][1], disp[c.i][2]);
   }
 }
 
@@ -792,103 +827,40 @@ void FixEPDIntegrate::end_of_step()
   assemble(atom->x, false);
   if (adapt) choose_dt(false);
   double **x = atom->x;
-  double **f = atom->f;
   for (int i = 0; i < atom->nlocal; i++) {
     for (int d = 0; d < 3; d++) {
       previous[i][d] = x[i][d];
-      previous[i][3 + d] = f[i][d];
+      previous[i][3 + d] = fstiff[i][d];
     }
     previous[i][6] = 1.0;
   }
 }
 
 /* ----------------------------------------------------------------------------------------------
-   Coupled velocities by preconditioned conjugate gradients on the SPD system
-     (W^-1 - C) v1 = W^-1 E v0 + g,   W = (I - E) A^-1 per atom, C the lubrication coupling.
+   the solver's host: ghost exchange of flat per-atom arrays and global sums
 ------------------------------------------------------------------------------------------------- */
 
-void FixEPDIntegrate::coupled_product(double **in, double **out)
+void FixEPDIntegrate::Host::forward(double *values, int width)
 {
-  forward_vec3(in);
-  const int nlocal = atom->nlocal;
-  for (int i = 0; i < nlocal; i++) out[i][0] = out[i][1] = out[i][2] = 0.0;
-  for (const Coupling &c : couplings) {
-    const double *p = in[c.j];
-    const double pn = c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2];
-    for (int d = 0; d < 3; d++) out[c.i][d] += c.beta * pn * c.n[d];
-  }
+  fix->comm_mode = COMM_FLAT;
+  fix->comm_flat = values;
+  fix->comm_width = width;
+  fix->comm->forward_comm(fix, width);
 }
 
-double FixEPDIntegrate::dot3(double **a, double **b)
+void FixEPDIntegrate::Host::reverse_sum(double *values, int width)
 {
-  double local = 0.0, global = 0.0;
-  for (int i : coupled) local += a[i][0] * b[i][0] + a[i][1] * b[i][1] + a[i][2] * b[i][2];
-  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
-  return global;
+  fix->comm_mode = COMM_FLAT;
+  fix->comm_flat = values;
+  fix->comm_width = width;
+  fix->comm->reverse_comm(fix, width);
 }
 
-// Only atoms with a lubricated free neighbour take part: for all others the uncoupled first
-// guess is already exact.
-void FixEPDIntegrate::solve_coupled(double /*dt*/)
+void FixEPDIntegrate::Host::sum(double *values, int count)
 {
-  double **v = atom->v;
-
-  // b = W^-1 E v0 + g (in cg_r for now) and the uncoupled solution E v0 + W g as first guess.
-  for (int i : coupled) {
-    double ev[3], wg[3], winv_ev[3];
-    steps[i].apply_decay(v[i], ev);
-    steps[i].apply_gain(fext[i], wg);
-    steps[i].apply_inverse_gain(ev, winv_ev);
-    for (int d = 0; d < 3; d++) {
-      cg_r[i][d] = winv_ev[d] + fext[i][d];
-      cg_x[i][d] = ev[d] + wg[d];
-    }
-  }
-  const double bnorm = sqrt(dot3(cg_r, cg_r));
-
-  // r = b - K x
-  coupled_product(cg_x, cg_q);
-  for (int i : coupled) {
-    double kx[3];
-    steps[i].apply_inverse_gain(cg_x[i], kx);
-    for (int d = 0; d < 3; d++) cg_r[i][d] -= kx[d] - cg_q[i][d];
-  }
-
-  for (int i : coupled) {
-    steps[i].apply_gain(cg_r[i], cg_z[i]);    // block-Jacobi preconditioner W
-    for (int d = 0; d < 3; d++) cg_p[i][d] = cg_z[i][d];
-  }
-  double rz = dot3(cg_r, cg_z);
-  double rnorm = sqrt(dot3(cg_r, cg_r));
-  int iter = 0;
-  while (rnorm > cg_tol * bnorm && iter < cg_maxiter) {
-    coupled_product(cg_p, cg_q);
-    for (int i : coupled) {
-      double kp[3];
-      steps[i].apply_inverse_gain(cg_p[i], kp);
-      for (int d = 0; d < 3; d++) cg_q[i][d] = kp[d] - cg_q[i][d];
-    }
-    const double pq = dot3(cg_p, cg_q);
-    if (!(pq > 0.0)) break;
-    const double alpha = rz / pq;
-    for (int i : coupled) {
-      for (int d = 0; d < 3; d++) {
-        cg_x[i][d] += alpha * cg_p[i][d];
-        cg_r[i][d] -= alpha * cg_q[i][d];
-      }
-      steps[i].apply_gain(cg_r[i], cg_z[i]);
-    }
-    const double rz_new = dot3(cg_r, cg_z);
-    const double beta = rz_new / rz;
-    rz = rz_new;
-    for (int i : coupled)
-      for (int d = 0; d < 3; d++) cg_p[i][d] = cg_z[i][d] + beta * cg_p[i][d];
-    rnorm = sqrt(dot3(cg_r, cg_r));
-    iter++;
-  }
-  last_cg_iterations = iter;
-  last_cg_residual = (bnorm > 0.0) ? rnorm / bnorm : 0.0;
+  MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_DOUBLE, MPI_SUM, fix->world);
 }
+
 
 /* ----------------------------------------------------------------------------------------------
    deposition log: events gathered on rank 0, sorted by time then id, written and flushed
@@ -951,17 +923,23 @@ double FixEPDIntegrate::compute_vector(int n)
       return (double) limit_tag;
     case 5:
       return (double) limit_kind;
-    default:
+    case 6:
       return (double) last_clamped;
+    case 7:
+      return solver.nactive;
+    default:
+      return (double) solver.sweeps;
   }
 }
 
 double FixEPDIntegrate::memory_usage()
 {
   double bytes = (double) atom->nmax * NPERATOM * sizeof(double);
-  bytes += (double) nmax_scratch * (1 + 6 + 3 * 11) * sizeof(double);
+  bytes += (double) nmax_scratch * (1 + 6 + 3 * 8) * sizeof(double);
   bytes += (double) steps.capacity() * sizeof(epd::ExponentialStep);
-  bytes += (double) couplings.capacity() * sizeof(Coupling);
+  bytes += (double) couplings.capacity() * sizeof(epd::Coupling);
+  bytes += (double) contacts.capacity() * sizeof(epd::Contact);
+  bytes += (double) near.capacity() * sizeof(NearPair);
   return bytes;
 }
 
@@ -1047,12 +1025,17 @@ int FixEPDIntegrate::pack_forward_comm(int n, int *list_, double *buf, int, int 
   int m = 0;
   if (comm_mode == COMM_STATUS) {
     for (int k = 0; k < n; k++) buf[m++] = status[list_[k]];
-  } else {
+  } else if (comm_mode == COMM_VEC3) {
     for (int k = 0; k < n; k++) {
       const double *p = comm_vec[list_[k]];
       buf[m++] = p[0];
       buf[m++] = p[1];
       buf[m++] = p[2];
+    }
+  } else {
+    for (int k = 0; k < n; k++) {
+      const double *p = comm_flat + (size_t) comm_width * list_[k];
+      for (int c = 0; c < comm_width; c++) buf[m++] = p[c];
     }
   }
   return m;
@@ -1064,11 +1047,36 @@ void FixEPDIntegrate::unpack_forward_comm(int n, int first, double *buf)
   const int last = first + n;
   if (comm_mode == COMM_STATUS) {
     for (int i = first; i < last; i++) status[i] = buf[m++];
-  } else {
+  } else if (comm_mode == COMM_VEC3) {
     for (int i = first; i < last; i++) {
       comm_vec[i][0] = buf[m++];
       comm_vec[i][1] = buf[m++];
       comm_vec[i][2] = buf[m++];
     }
+  } else {
+    for (int i = first; i < last; i++) {
+      double *p = comm_flat + (size_t) comm_width * i;
+      for (int c = 0; c < comm_width; c++) p[c] = buf[m++];
+    }
+  }
+}
+
+// Reverse communication (solver arrays only): ghosts' contributions added to their owners.
+int FixEPDIntegrate::pack_reverse_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int i = first; i < first + n; i++) {
+    const double *p = comm_flat + (size_t) comm_width * i;
+    for (int c = 0; c < comm_width; c++) buf[m++] = p[c];
+  }
+  return m;
+}
+
+void FixEPDIntegrate::unpack_reverse_comm(int n, int *list_, double *buf)
+{
+  int m = 0;
+  for (int k = 0; k < n; k++) {
+    double *p = comm_flat + (size_t) comm_width * list_[k];
+    for (int c = 0; c < comm_width; c++) p[c] += buf[m++];
   }
 }

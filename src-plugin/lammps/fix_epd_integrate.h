@@ -13,6 +13,7 @@ FixStyle(epd/integrate,FixEPDIntegrate);
 
 #include "epd_integrator.h"
 #include "epd_physics.h"
+#include "epd_step_solver.h"
 #include "fix.h"
 
 #include <cstdio>
@@ -49,6 +50,8 @@ class FixEPDIntegrate : public Fix {
 
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
+  int pack_reverse_comm(int, int, double *) override;
+  void unpack_reverse_comm(int, int *, double *) override;
 
  private:
   enum DepositMode { DEPOSIT_CONTACT, DEPOSIT_FREEZE };
@@ -83,24 +86,43 @@ class FixEPDIntegrate : public Fix {
   double *status;         // Status (+ 4 if deposited), forward-communicated
   double **resistance;    // self-resistance A: xx yy zz xy xz yz
   double **fext;          // explicit force + coupling to prescribed/frozen neighbours
+  double **fheld;         // explicit force with the adhesion of touching contacts cancelled
+  double **fstiff;        // explicit force whose stiffness the step resolves (no van der Waals)
   double **vterm;         // terminal velocity A^-1 force, for the step control
-  double **cg_x, **cg_r, **cg_z, **cg_p, **cg_q;
   double **vnew, **disp, **half, **xmid;    // the step's new v, displacement, midpoint
   bool resistance_varies;    // walls or pair lubrication: resistances depend on position
   std::vector<epd::ExponentialStep> steps;
+  std::vector<unsigned char> free_flag;       // per local atom: integrated here
+  std::vector<unsigned char> constrained;     // per local atom: held by a contact in the last step
 
-  struct Coupling {
+  // Pairs within reach of any interaction, found once per step at its start and reused by the
+  // midpoint pass and the step control.
+  struct NearPair {
     int i, j;
-    double beta;
-    double n[3];
+    bool touching;    // a contact held at the start of the step (gap <= 1.5 hmin)
   };
-  std::vector<Coupling> couplings;    // lubrication between two FREE atoms
-  std::vector<int> coupled;           // local atoms with at least one coupling
+  std::vector<NearPair> near;
+  std::vector<epd::Coupling> couplings;    // lubrication between two free atoms
+  std::vector<epd::Contact> contacts;      // contact constraints (held and candidates)
+  epd::StepSolver solver;
 
-  // communication selectors
-  int comm_mode;
+  // communication of the solver's flat per-atom arrays
+  class Host : public epd::SolverHost {
+   public:
+    explicit Host(FixEPDIntegrate *f) : fix(f) {}
+    void forward(double *values, int width) override;
+    void reverse_sum(double *values, int width) override;
+    void sum(double *values, int count) override;
+
+   private:
+    FixEPDIntegrate *fix;
+  };
+  Host host;
+  int comm_mode, comm_width;
   double **comm_vec;
-  enum { COMM_STATUS, COMM_VEC3, COMM_SYSTEM };
+  double *comm_flat;
+  enum { COMM_STATUS, COMM_VEC3, COMM_FLAT };
+  friend class Host;
 
   // diagnostics
   int last_cg_iterations;
@@ -111,20 +133,19 @@ class FixEPDIntegrate : public Fix {
   int limit_kind;                    // which constraint: see LimitKind
   double max_move, max_move_user;    // largest displacement per step (default: half the skin)
   int last_clamped;                  // atoms whose displacement was limited in the last step
-  enum LimitKind { LIMIT_NONE, LIMIT_RADIUS, LIMIT_WALL, LIMIT_PAIR, LIMIT_STIFFNESS };
+  enum LimitKind { LIMIT_NONE, LIMIT_SKIN, LIMIT_WALL, LIMIT_PAIR, LIMIT_STIFFNESS, LIMIT_SLIDE };
 
   void grow_scratch();
   void destroy_scratch();
+  void find_near_pairs();
   void assemble(double **x, bool midpoint);
-  void advance_free(double dt, double **vout, double **dx);
-  void hold_free_contacts(double dt);
+  void add_contacts(double **x, bool midpoint);
+  void advance_free(double dt);
   double step_limit(bool at_run_start);
   void choose_dt(bool at_run_start);
-  void solve_coupled(double dt);
-  void coupled_product(double **in, double **out);
   int record_events(const std::vector<double> &events);    // returns the global count
-  double dot3(double **a, double **b);
   void forward_vec3(double **vec);
+  bool contact_partner(int i, int j) const;
 };
 
 }    // namespace LAMMPS_NS

@@ -1,0 +1,449 @@
+/* The implicit velocity solve of one step of fix epd/integrate, host-independent.
+
+   Free atoms that interact implicitly, through pair lubrication between two free atoms or
+   through contacts held at the gap hmin, are solved together for their new velocities v:
+
+     W_i^-1 v_i - sum_j beta_ij n n^T v_j - sum_c J_ci^T lambda_c = W_i^-1 E_i v0_i + g_i
+     J_c v = target_c                                      for every active contact c
+
+   with W_i = (I - E_i) A_i^-1 the gain of the exponential step (epd_integrator.h), beta the
+   lubrication resistance, J_c v = n . (v_i - v_j) the normal velocity of contact c and lambda_c
+   its net normal force, and target_c = closing_c / dt + n . v_partner. This is the KKT system of a velocity-level (Moreau-Jean, theta = 1)
+   contact problem: contacts are constraints on the gap, not stiff springs. Contacts are
+   unilateral with adhesion: an active contact may pull with at most its adhesion (the van der
+   Waals attraction that the explicit forces already apply along -n, which is cancelled while
+   the contact holds, so that the solve never sees the 1e7-times-larger internal force pair),
+   and an inactive one becomes active when the step would close its gap below hmin. The active
+   set is found by a primal-dual loop around one preconditioned MINRES solve per sweep.
+
+   Internal forces of a held cluster then cancel exactly: its members move with the constrained
+   velocity (a doublet of any radii in a uniform field moves at v_inf, with no field it stays at
+   rest), and the velocities stored are the constrained ones. */
+
+#ifndef EPD_STEP_SOLVER_H
+#define EPD_STEP_SOLVER_H
+
+#include "epd_integrator.h"
+
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+namespace epd {
+
+// What the solver needs from its host: ghost exchange of per-atom values (atom-major arrays of
+// `width` doubles per atom over local + ghost atoms) and global sums. Called per solver
+// iteration, never per pair.
+class SolverHost {
+ public:
+  virtual ~SolverHost() = default;
+  virtual void forward(double *values, int width) = 0;        // owners' values to their ghosts
+  virtual void reverse_sum(double *values, int width) = 0;    // ghosts' values added to owners
+  virtual void sum(double *values, int count) = 0;            // in place, over all ranks
+};
+
+// Lubrication between two free atoms, seen from local atom i (the other side stores its own).
+struct Coupling {
+  int i, j;
+  double beta;    // resistance (kg/s)
+  double n[3];    // unit normal from j to i
+};
+
+enum class ContactKind : unsigned char {
+  Pair,     // two free atoms (stored once, on one side); j local or ghost
+  Fixed,    // partner of known velocity (its normal velocity is in target)
+  Wall      // an electrode plane
+};
+
+struct Contact {
+  int i = -1, j = -1;    // i: local free atom; j: partner atom, -1 for a wall
+  ContactKind kind = ContactKind::Pair;
+  double n[3] = {0.0, 0.0, 0.0};     // constraint direction: unit normal from the partner to i
+  double na[3] = {0.0, 0.0, 0.0};    // direction of the adhesion force's cancellation on i
+  double closing = 0.0;    // normal displacement n.(dx_i - dx_j) that brings the gap to hmin (m)
+  double partner_vn = 0.0;  // Fixed: normal velocity n.v_j of the partner (m/s)
+  double adhesion = 0.0;    // attraction (N) already in the explicit forces along -n
+  bool touching = false;    // held at the start of the step: starts active
+  bool active = false;
+  double lambda = 0.0;    // net normal force on i along n (N), >= -adhesion while active
+};
+
+class StepSolver {
+ public:
+  double tol = 1e-13;    // MINRES: relative residual in the preconditioner's norm
+  int maxiter = 2000;
+  int max_sweeps = 40;    // active-set sweeps
+  int debug = 0;
+
+  // diagnostics of the last call
+  int iterations = 0;          // MINRES iterations, summed over the sweeps
+  int sweeps = 0;              // active-set sweeps
+  double residual = 0.0;       // relative residual of the last solve
+  double nactive = 0.0;        // active contacts (global)
+  double nsystem = 0.0;        // atoms in the coupled system (global)
+
+  // New velocities and displacements over dt of the local free atoms (is_free[i]), from their
+  // start velocities v0 and explicit forces fext; steps[i] prepared for dt (set_step). Atoms
+  // with an active contact move by dt * v (velocity-level constraint); all others by the exact
+  // exponential step under their explicit force plus the lubrication of their neighbours.
+  // constrained[i] (local) is set to 1 for atoms with an active contact.
+  void advance(SolverHost &host, int nlocal, int nall, double dt,
+               const std::vector<ExponentialStep> &steps, const unsigned char *is_free,
+               double **v0, double **fext, const std::vector<Coupling> &couplings,
+               std::vector<Contact> &contacts, double **vout, double **dxout,
+               std::vector<unsigned char> &constrained);
+
+ private:
+  int nlocal_ = 0, nall_ = 0;
+  const std::vector<ExponentialStep> *steps_ = nullptr;
+  const std::vector<Coupling> *couplings_ = nullptr;
+  std::vector<Contact> *contacts_ = nullptr;
+  bool ghost_pairs_ = false;    // some active pair contact has a ghost partner (reverse sums)
+
+  std::vector<int> system_;          // local atoms in the coupled system
+  std::vector<int> active_;          // indices of active contacts
+  std::vector<double> gain_;         // per atom (local + ghost): W as xx yy zz xy xz yz
+  std::vector<double> precond_;      // per active contact: 1 / (J W J^T)
+  std::vector<double> member_;       // per atom: in the system (ghost-summed)
+  std::vector<double> geff_;         // explicit force with held adhesion cancelled
+  std::vector<double> vel_, disp_;   // per atom (local + ghost), 3 each
+
+  // Krylov vectors: velocity part (3 per atom, local + ghost) and contact part.
+  struct KVec {
+    std::vector<double> v, l;
+  };
+  KVec x_, b_, r1_, r2_, y_, w_, w1_, w2_, vk_;
+
+  void resize(KVec &k) const;
+  void apply(SolverHost &host, KVec &in, KVec &out);
+  void precondition(const KVec &in, KVec &out) const;
+  double dot(SolverHost &host, const KVec &a, const KVec &b) const;
+  void minres(SolverHost &host);
+  void gather_system(SolverHost &host, const unsigned char *is_free);
+};
+
+// ------------------------------------------------------------------------------------------------
+
+inline void StepSolver::resize(KVec &k) const
+{
+  k.v.assign(3 * (size_t) nall_, 0.0);
+  k.l.assign(contacts_->size(), 0.0);
+}
+
+inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) const
+{
+  double s = 0.0;
+  for (int i : system_) s += a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] +
+                             a.v[3 * i + 2] * b.v[3 * i + 2];
+  for (int c : active_) s += a.l[c] * b.l[c];
+  host.sum(&s, 1);
+  return s;
+}
+
+// out = [K v - J^T lambda ; -J v] over the system atoms and active contacts.
+inline void StepSolver::apply(SolverHost &host, KVec &in, KVec &out)
+{
+  host.forward(in.v.data(), 3);
+  for (int i = 0; i < nall_; i++) out.v[3 * i] = out.v[3 * i + 1] = out.v[3 * i + 2] = 0.0;
+  for (int i : system_) (*steps_)[i].apply_inverse_gain(&in.v[3 * i], &out.v[3 * i]);
+  for (const Coupling &c : *couplings_) {
+    const double *p = &in.v[3 * c.j];
+    const double pn = c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2];
+    for (int d = 0; d < 3; d++) out.v[3 * c.i + d] -= c.beta * pn * c.n[d];
+  }
+  for (int k : active_) {
+    const Contact &c = (*contacts_)[k];
+    const double *vi = &in.v[3 * c.i];
+    double jv = c.n[0] * vi[0] + c.n[1] * vi[1] + c.n[2] * vi[2];
+    if (c.kind == ContactKind::Pair) {
+      const double *vj = &in.v[3 * c.j];
+      jv -= c.n[0] * vj[0] + c.n[1] * vj[1] + c.n[2] * vj[2];
+      for (int d = 0; d < 3; d++) out.v[3 * c.j + d] += in.l[k] * c.n[d];
+    }
+    for (int d = 0; d < 3; d++) out.v[3 * c.i + d] -= in.l[k] * c.n[d];
+    out.l[k] = -jv;
+  }
+  if (ghost_pairs_) host.reverse_sum(out.v.data(), 3);
+}
+
+inline void StepSolver::precondition(const KVec &in, KVec &out) const
+{
+  for (int i : system_) (*steps_)[i].apply_gain(&in.v[3 * i], &out.v[3 * i]);
+  for (int k : active_) out.l[k] = in.l[k] * precond_[k];
+}
+
+// Preconditioned MINRES (Paige & Saunders 1975) on the symmetric indefinite KKT system, from
+// the first guess in x_ (right-hand side in b_).
+inline void StepSolver::minres(SolverHost &host)
+{
+  KVec &r = r1_;
+  apply(host, x_, y_);
+  for (int i : system_)
+    for (int d = 0; d < 3; d++) r.v[3 * i + d] = b_.v[3 * i + d] - y_.v[3 * i + d];
+  for (int k : active_) r.l[k] = b_.l[k] - y_.l[k];
+
+  precondition(b_, y_);
+  const double bnorm = std::sqrt(std::max(dot(host, b_, y_), 0.0));
+  precondition(r, y_);
+  double beta1 = std::sqrt(std::max(dot(host, r, y_), 0.0));
+  residual = (bnorm > 0.0) ? beta1 / bnorm : 0.0;
+  if (!(beta1 > tol * bnorm) || beta1 == 0.0) return;
+
+  r2_.v = r.v;
+  r2_.l = r.l;
+  for (auto *k : {&w_, &w1_, &w2_}) {
+    std::fill(k->v.begin(), k->v.end(), 0.0);
+    std::fill(k->l.begin(), k->l.end(), 0.0);
+  }
+  double oldb = 0.0, beta = beta1, dbar = 0.0, epsln = 0.0, phibar = beta1;
+  double cs = -1.0, sn = 0.0;
+  auto each = [&](auto &&op) {
+    for (int i : system_)
+      for (int d = 0; d < 3; d++) op(3 * i + d, true);
+    for (int k : active_) op(k, false);
+  };
+  for (int itn = 1; itn <= maxiter; itn++) {
+    const double s = 1.0 / beta;
+    each([&](int m, bool isv) { (isv ? vk_.v : vk_.l)[m] = s * (isv ? y_.v : y_.l)[m]; });
+    apply(host, vk_, y_);
+    if (itn >= 2) {
+      const double f = beta / oldb;
+      each([&](int m, bool isv) { (isv ? y_.v : y_.l)[m] -= f * (isv ? r1_.v : r1_.l)[m]; });
+    }
+    const double alfa = dot(host, vk_, y_);
+    const double f2 = alfa / beta;
+    each([&](int m, bool isv) { (isv ? y_.v : y_.l)[m] -= f2 * (isv ? r2_.v : r2_.l)[m]; });
+    std::swap(r1_, r2_);
+    r2_.v = y_.v;
+    r2_.l = y_.l;
+    precondition(r2_, y_);
+    oldb = beta;
+    beta = std::sqrt(std::max(dot(host, r2_, y_), 0.0));
+
+    const double oldeps = epsln;
+    const double delta = cs * dbar + sn * alfa;
+    const double gbar = sn * dbar - cs * alfa;
+    epsln = sn * beta;
+    dbar = -cs * beta;
+    const double gamma = std::max(std::hypot(gbar, beta), 1e-300);
+    cs = gbar / gamma;
+    sn = beta / gamma;
+    const double phi = cs * phibar;
+    phibar = sn * phibar;
+    const double denom = 1.0 / gamma;
+    std::swap(w1_, w2_);
+    std::swap(w2_, w_);
+    each([&](int m, bool isv) {
+      double &wm = (isv ? w_.v : w_.l)[m];
+      wm = ((isv ? vk_.v : vk_.l)[m] - oldeps * (isv ? w1_.v : w1_.l)[m] -
+            delta * (isv ? w2_.v : w2_.l)[m]) *
+          denom;
+      (isv ? x_.v : x_.l)[m] += phi * wm;
+    });
+    iterations++;
+    residual = (bnorm > 0.0) ? std::fabs(phibar) / bnorm : 0.0;
+    if (residual <= tol || beta == 0.0) break;
+  }
+}
+
+// The system atoms: local free atoms with a lubricated free neighbour or an active contact
+// (a ghost partner of a pair contact tells its owner through a reverse sum).
+inline void StepSolver::gather_system(SolverHost &host, const unsigned char *is_free)
+{
+  std::fill(member_.begin(), member_.end(), 0.0);
+  for (const Coupling &c : *couplings_) member_[c.i] = 1.0;
+  ghost_pairs_ = false;
+  for (int k : active_) {
+    const Contact &c = (*contacts_)[k];
+    member_[c.i] = 1.0;
+    if (c.kind == ContactKind::Pair) {
+      member_[c.j] = 1.0;
+      if (c.j >= nlocal_) ghost_pairs_ = true;
+    }
+  }
+  double flags[2] = {ghost_pairs_ ? 1.0 : 0.0, 0.0};
+  host.sum(flags, 1);
+  ghost_pairs_ = flags[0] > 0.0;
+  if (ghost_pairs_) host.reverse_sum(member_.data(), 1);
+  system_.clear();
+  for (int i = 0; i < nlocal_; i++)
+    if (is_free[i] && member_[i] > 0.0) system_.push_back(i);
+}
+
+inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
+                                const std::vector<ExponentialStep> &steps,
+                                const unsigned char *is_free, double **v0, double **fext,
+                                const std::vector<Coupling> &couplings,
+                                std::vector<Contact> &contacts, double **vout, double **dxout,
+                                std::vector<unsigned char> &constrained)
+{
+  nlocal_ = nlocal;
+  nall_ = nall;
+  steps_ = &steps;
+  couplings_ = &couplings;
+  contacts_ = &contacts;
+  iterations = 0;
+  sweeps = 0;
+  residual = 0.0;
+
+  // Gains of all atoms, ghosts included, for the contact preconditioner J W J^T.
+  gain_.assign(6 * (size_t) nall, 0.0);
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free[i]) continue;
+    const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    double col[3][3];
+    for (int d = 0; d < 3; d++) steps[i].apply_gain(e[d], col[d]);
+    double *g = &gain_[6 * i];
+    g[0] = col[0][0], g[1] = col[1][1], g[2] = col[2][2];
+    g[3] = col[0][1], g[4] = col[0][2], g[5] = col[1][2];
+  }
+  double ncontact = (double) contacts.size(), ncoupling = (double) couplings.size();
+  double counts[2] = {ncontact, ncoupling};
+  host.sum(counts, 2);
+  if (counts[0] > 0.0) host.forward(gain_.data(), 6);
+  auto jwj = [&](int atom, const double n[3]) {
+    const double *g = &gain_[6 * atom];
+    return n[0] * (g[0] * n[0] + g[3] * n[1] + g[4] * n[2]) +
+        n[1] * (g[3] * n[0] + g[1] * n[1] + g[5] * n[2]) +
+        n[2] * (g[4] * n[0] + g[5] * n[1] + g[2] * n[2]);
+  };
+
+  member_.assign(nall, 0.0);
+  geff_.assign(3 * (size_t) nall, 0.0);
+  vel_.assign(3 * (size_t) nall, 0.0);
+  disp_.assign(3 * (size_t) nall, 0.0);
+  for (auto *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_}) resize(*k);
+  precond_.assign(contacts.size(), 0.0);
+  for (size_t k = 0; k < contacts.size(); k++) {
+    Contact &c = contacts[k];
+    c.active = c.touching;
+    c.lambda = 0.0;
+    double s = jwj(c.i, c.n);
+    if (c.kind == ContactKind::Pair) s += jwj(c.j, c.n);
+    precond_[k] = (s > 0.0) ? 1.0 / s : 0.0;
+  }
+  constrained.assign(nlocal, 0);
+
+  for (sweeps = 1; sweeps <= max_sweeps; sweeps++) {
+    active_.clear();
+    for (size_t k = 0; k < contacts.size(); k++)
+      if (contacts[k].active) active_.push_back((int) k);
+    gather_system(host, is_free);
+
+    // Explicit force with the adhesion of active contacts cancelled, and the constrained atoms.
+    std::fill(geff_.begin(), geff_.end(), 0.0);
+    std::fill(member_.begin(), member_.end(), 0.0);
+    for (int k : active_) {
+      const Contact &c = contacts[k];
+      for (int d = 0; d < 3; d++) geff_[3 * c.i + d] += c.adhesion * c.na[d];
+      member_[c.i] = 1.0;
+      if (c.kind == ContactKind::Pair) {
+        for (int d = 0; d < 3; d++) geff_[3 * c.j + d] -= c.adhesion * c.na[d];
+        member_[c.j] = 1.0;
+      }
+    }
+    if (ghost_pairs_) {
+      host.reverse_sum(geff_.data(), 3);
+      host.reverse_sum(member_.data(), 1);
+    }
+    for (int i = 0; i < nlocal; i++) {
+      constrained[i] = (is_free[i] && member_[i] > 0.0) ? 1 : 0;
+      for (int d = 0; d < 3; d++) geff_[3 * i + d] += fext[i][d];
+    }
+
+    // First guess (exact for atoms outside the system): v = E v0 + W g; rhs W^-1 E v0 + g.
+    for (int i = 0; i < nlocal; i++) {
+      if (!is_free[i]) continue;
+      double ev[3], wg[3], winv_ev[3];
+      steps[i].apply_decay(v0[i], ev);
+      steps[i].apply_gain(&geff_[3 * i], wg);
+      steps[i].apply_inverse_gain(ev, winv_ev);
+      for (int d = 0; d < 3; d++) {
+        x_.v[3 * i + d] = ev[d] + wg[d];
+        b_.v[3 * i + d] = winv_ev[d] + geff_[3 * i + d];
+      }
+    }
+    for (int k : active_) {
+      b_.l[k] = -(contacts[k].closing / dt + contacts[k].partner_vn);
+      x_.l[k] = contacts[k].lambda;
+    }
+    double nsys[2] = {(double) system_.size(), (double) active_.size()};
+    host.sum(nsys, 2);
+    nsystem = nsys[0];
+    nactive = nsys[1];
+    if (nsystem > 0.0) minres(host);
+    for (int k : active_) contacts[k].lambda = x_.l[k];
+
+    // Velocities, then displacements: dt v for constrained atoms, the exponential step under
+    // the explicit force plus the lubrication of the neighbours' new velocities otherwise.
+    for (int i = 0; i < nall; i++)
+      for (int d = 0; d < 3; d++) vel_[3 * i + d] = (i < nlocal) ? x_.v[3 * i + d] : 0.0;
+    if (counts[1] > 0.0) host.forward(vel_.data(), 3);
+    std::vector<double> &cforce = y_.v;
+    std::fill(cforce.begin(), cforce.end(), 0.0);
+    for (const Coupling &c : couplings) {
+      const double *p = &vel_[3 * c.j];
+      const double pn = c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2];
+      for (int d = 0; d < 3; d++) cforce[3 * c.i + d] += c.beta * pn * c.n[d];
+    }
+    for (int i = 0; i < nlocal; i++) {
+      if (!is_free[i]) continue;
+      double *dx = &disp_[3 * i];
+      if (constrained[i]) {
+        for (int d = 0; d < 3; d++) dx[d] = dt * vel_[3 * i + d];
+        continue;
+      }
+      double g[3], v[3] = {v0[i][0], v0[i][1], v0[i][2]};
+      for (int d = 0; d < 3; d++) g[d] = geff_[3 * i + d] + cforce[3 * i + d];
+      steps[i].advance(g, v, dx);
+      for (int d = 0; d < 3; d++) vel_[3 * i + d] = v[d];
+    }
+    if (counts[0] == 0.0) break;
+    host.forward(disp_.data(), 3);
+
+    // Active set: release contacts pulled harder than their adhesion, hold those the step
+    // would close below hmin.
+    double changes = 0.0;
+    for (size_t k = 0; k < contacts.size(); k++) {
+      Contact &c = contacts[k];
+      if (c.active) {
+        if (c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30) {
+          c.active = false;
+          c.lambda = 0.0;
+          changes += 1.0;
+        }
+        continue;
+      }
+      const double *di = &disp_[3 * c.i];
+      double closing = c.n[0] * di[0] + c.n[1] * di[1] + c.n[2] * di[2];
+      if (c.kind == ContactKind::Pair) {
+        const double *dj = &disp_[3 * c.j];
+        closing -= c.n[0] * dj[0] + c.n[1] * dj[1] + c.n[2] * dj[2];
+      }
+      const double allowed = c.closing + dt * c.partner_vn;
+      if (closing < allowed - 1e-12 * std::fabs(allowed)) {
+        c.active = true;
+        changes += 1.0;
+      }
+    }
+    host.sum(&changes, 1);
+    if (debug) {
+      double vmax = 0; int imax = -1;
+      for (int i = 0; i < nlocal; i++) if (is_free[i]) { double s2 = vel_[3*i]*vel_[3*i]+vel_[3*i+1]*vel_[3*i+1]+vel_[3*i+2]*vel_[3*i+2]; if (s2 > vmax) { vmax = s2; imax = i; } }
+      fprintf(stderr, "  sweep %d nsys %g nact %g iters %d resid %g vmax %g at %d changes %g\n", sweeps, nsystem, nactive, iterations, residual, std::sqrt(vmax), imax, changes);
+    }
+    if (changes == 0.0) break;
+  }
+  if (sweeps > max_sweeps) sweeps = max_sweeps;
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free[i]) continue;
+    for (int d = 0; d < 3; d++) {
+      vout[i][d] = vel_[3 * i + d];
+      dxout[i][d] = disp_[3 * i + d];
+    }
+  }
+}
+
+}    // namespace epd
+
+#endif
