@@ -246,10 +246,10 @@ def test_demo_field_force(workdir):
 
 
 def test_paper_epd_short(workdir):
-    """in.paper_epd with 10 particles for 2000 steps: at least one deposits, frozen at the gap
+    """in.paper_epd with 10 particles for 600 steps: at least one deposits, frozen at the gap
     hmin from the electrode, at the overdamped travel time with electrode lubrication,
     (x0 - 2R)/v_inf + [(R - hmin) + R ln(R/hmin)]/v_inf, within 2e-3."""
-    res = run_deck("paper_epd", workdir, natoms=10, maxsteps=2000, ndump=0, nthermo=500)
+    res = run_deck("paper_epd", workdir, natoms=10, maxsteps=600, ndump=0, nthermo=100)
     th = res.thermo()
     assert th["f_integ"][-1] >= 1
     dep = read_deposition_log(workdir / "deposition.log")

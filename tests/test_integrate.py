@@ -611,16 +611,14 @@ def contact_fixes() -> str:
               "log dep.log\n")
 
 
-def test_deposit_contact_granular(tmp_path):
-    """deposit contact with GRANULAR contact (pair granular hooke, fix wall/gran): particle 1
-    reaches the electrode (touched -1), particle 2 (offset sideways) reaches particle 1
-    (touched 1); both times are recorded in the log and f_ID, and the motion goes on after the
-    events (positions change, v != 0). Bounded: every speed <= 10 V_max with
-    V_max = max_i (|F_field| + sum_j F_vdw(hmin)) / (6 pi mu R) (the largest terminal speed any
-    configuration could give), no overlap (wall or pair) beyond 2 F_push / k_n with
-    F_push = sum of the field forces + all vdW forces at hmin (an overdamped contact cannot
-    overshoot its static compression), all atoms inside the box."""
-    R, kn, hmin_surf, E, zeta = DEP_R, CONTACT_KN, CONTACT_HMIN, 1e5, -0.02
+def test_deposit_contact_rolls_to_rest(tmp_path):
+    """deposit contact: contacts are constraints at the gap hmin, not springs (the granular
+    styles of the deck never engage). Particle 1 reaches the electrode (touched -1); particle 2,
+    offset sideways by 0.3 R, lands on particle 1 (touched 1) and then rolls over it down to
+    the electrode, where both rest: wall gaps and pair gap hmin, speeds zero to round-off. No
+    overlap in any frame (wall or pair gap >= hmin), every speed <= V_max =
+    (|F_field| + F_vdw(hmin)) / (6 pi mu R), all atoms inside the box."""
+    R, E, zeta, hmin = DEP_R, 1e5, -0.02, 1e-9
     box = contact_data(tmp_path)
     deck = (contact_head() + contact_fixes()
             + dump_lines(20) + thermo_lines(500, extra="lost error") + "run 5000\n")
@@ -629,26 +627,25 @@ def test_deposit_contact_granular(tmp_path):
     assert sorted((r[1], r[6]) for r in rows) == [(1, -1), (2, 1)], rows
     frames = read_dump(tmp_path / "dump.txt")
     last = frames[-1]
-    for (t, aid, _, x, y, z, _) in rows:
+    for (t, aid, *_rest) in rows:
         assert last["f_int"][aid - 1] == t and t > 0.0
-        after = [fr for fr in frames if fr["timestep"] > 0 and fr["f_int"][aid - 1] >= 0.0]
-        assert len(after) >= 10
-        assert np.linalg.norm(positions(last)[aid - 1] - [x, y, z]) > 0.0, "motion stopped"
-        assert any(np.any(velocities(fr)[aid - 1] != 0.0) for fr in after[1:])
-    gamma = 6.0 * math.pi * MU * R
-    f_field = gamma * abs(float(ref.v_inf(E, zeta, EPS_R, MU)))
-    f_vdw = float(ref.vdw_force_magnitude(hmin_surf, R, R, A_H))
-    v_max = (f_field + f_vdw) / gamma
-    f_push = 2 * f_field + 2 * f_vdw
+    x2_at_touch = [r[3] for r in rows if r[1] == 2][0]
     P = np.array([positions(fr) for fr in frames])
     V = np.array([velocities(fr) for fr in frames])
     assert np.all(np.isfinite(P)) and np.all(np.isfinite(V))
-    assert np.max(np.linalg.norm(V, axis=2)) <= 10.0 * v_max
-    wall_overlap = np.max(R - P[:, :, 0])
-    pair_overlap = np.max(2 * R - np.linalg.norm(P[:, 0] - P[:, 1], axis=1))
-    assert wall_overlap <= 2.0 * f_push / kn, (wall_overlap, f_push / kn)
-    assert pair_overlap <= 2.0 * f_push / kn, (pair_overlap, f_push / kn)
-    assert wall_overlap > 0.0, "the contact never engaged"
+    v_inf = abs(float(ref.v_inf(E, zeta, EPS_R, MU)))
+    f_vdw = float(ref.vdw_force_magnitude(CONTACT_HMIN, R, R, A_H))
+    v_max = v_inf + f_vdw / (6.0 * math.pi * MU * R)
+    assert np.max(np.linalg.norm(V, axis=2)) <= v_max
+    wall_gap = P[:, :, 0] - R
+    pair_gap = np.linalg.norm(P[:, 0] - P[:, 1], axis=1) - 2 * R
+    assert np.min(wall_gap) >= hmin * (1 - 1e-9), "overlap with the electrode"
+    assert np.min(pair_gap) >= hmin * (1 - 1e-9), "pair overlap"
+    # rolled down after landing on particle 1: at rest on the electrode beside it
+    assert x2_at_touch > 2 * R
+    np.testing.assert_allclose(wall_gap[-1], hmin, rtol=1e-6)
+    assert pair_gap[-1] == pytest.approx(hmin, rel=1e-6)
+    assert np.max(np.abs(V[-1])) <= 1e-12 * v_inf
     assert np.all(P[:, :, 0] >= box[0][0]) and np.all(P[:, :, 0] <= box[0][1])
 
 

@@ -64,6 +64,7 @@ struct Contact {
   double partner_vn = 0.0;  // Fixed: normal velocity n.v_j of the partner (m/s)
   double adhesion = 0.0;    // attraction (N) already in the explicit forces along -n
   bool touching = false;    // held at the start of the step: starts active
+  bool if_held = false;     // becomes active only for an atom held by another contact
   bool active = false;
   double lambda = 0.0;    // net normal force on i along n (N), >= -adhesion while active
 };
@@ -414,6 +415,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
         }
         continue;
       }
+      if (c.if_held && !constrained[c.i]) continue;
       const double *di = &disp_[3 * c.i];
       double closing = c.n[0] * di[0] + c.n[1] * di[1] + c.n[2] * di[2];
       if (c.kind == ContactKind::Pair) {

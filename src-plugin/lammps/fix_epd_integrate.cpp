@@ -54,13 +54,13 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     xmid(nullptr), resistance_varies(false), host(this), comm_mode(COMM_STATUS), comm_width(3),
     comm_vec(nullptr), comm_flat(nullptr), last_cg_iterations(0),
     last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0),
-    max_move(0.0), max_move_user(0.0), last_clamped(0)
+    max_move(0.0), max_move_user(0.0), last_clamped(0), substep(true), substeps_last(0)
 {
   time_integrate = 1;
   scalar_flag = 1;
   extscalar = 0;
   vector_flag = 1;
-  size_vector = 9;
+  size_vector = 10;
   extvector = 0;
   global_freq = 1;
   peratom_flag = 1;
@@ -132,6 +132,10 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
       iarg += 2;
     } else if (strcmp(key, "max_move") == 0) {
       max_move_user = positive(key, iarg + 1);
+      iarg += 2;
+    } else if (strcmp(key, "substep") == 0) {
+      if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: substep expects yes or no", cmd);
+      substep = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
       iarg += 2;
     } else if (strcmp(key, "cg_tol") == 0) {
       cg_tol = positive(key, iarg + 1);
@@ -247,6 +251,8 @@ bool FixEPDIntegrate::contact_partner(int /*i*/, int j) const
 void FixEPDIntegrate::find_near_pairs()
 {
   near.clear();
+  near_first.assign(atom->nlocal, 0);
+  near_count.assign(atom->nlocal, 0);
   if (!list) return;
   double **x = atom->x;
   const double *radius = atom->radius;
@@ -256,6 +262,7 @@ void FixEPDIntegrate::find_near_pairs()
   for (int ii = 0; ii < list->inum; ii++) {
     const int i = list->ilist[ii];
     if (!is_free(status[i])) continue;
+    near_first[i] = (int) near.size();
     const int *jlist = list->firstneigh[i];
     for (int jj = 0; jj < list->numneigh[i]; jj++) {
       const int j = jlist[jj] & NEIGHMASK;
@@ -272,6 +279,41 @@ void FixEPDIntegrate::find_near_pairs()
       if (!within) continue;
       near.push_back({i, j, gap <= 1.5 * deposit_gap && contact_partner(i, j)});
     }
+    near_count[i] = (int) near.size() - near_first[i];
+  }
+}
+
+// Atoms whose only neighbours within reach are deposited (frozen) atoms: nothing they do
+// changes the motion of another free atom over a step, so their approach to the deposit or the
+// electrode is integrated alone with sub-steps (epd_lone_approach.h), not by the global step.
+void FixEPDIntegrate::find_lone()
+{
+  const int nlocal = atom->nlocal;
+  lone.assign(nlocal, 0);
+  if (!substep || !adapt || deposit_mode != DEPOSIT_FREEZE || temperature > 0.0) return;
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free(status[i]) || held[i]) continue;
+    bool alone = true;
+    for (int k = near_first[i]; k < near_first[i] + near_count[i] && alone; k++)
+      alone = status[near[k].j] == FROZEN + DEPOSITED;
+    lone[i] = alone ? 1 : 0;
+  }
+}
+
+// Atoms held by a touching contact at the start of the step (pairs, and electrodes with
+// deposit contact): their stiff internal forces are balanced by the constraints.
+void FixEPDIntegrate::find_held()
+{
+  const int nlocal = atom->nlocal;
+  held.assign(nlocal, 0);
+  for (const NearPair &p : near)
+    if (p.touching) held[p.i] = 1;
+  if (deposit_mode != DEPOSIT_CONTACT) return;
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    for (const FixEPDField::Wall &w : field->wall_list())
+      if (w.side * (atom->x[i][w.dim] - w.coord) - atom->radius[i] <= 1.5 * deposit_gap)
+        held[i] = 1;
   }
 }
 
@@ -303,6 +345,8 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     comm_mode = COMM_STATUS;
     comm->forward_comm(this, 1);
     find_near_pairs();
+    find_held();
+    find_lone();
   }
   free_flag.assign(nlocal, 0);
 
@@ -312,7 +356,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     for (int k = 0; k < 6; k++) resistance[i][k] = 0.0;
     for (int d = 0; d < 3; d++) fext[i][d] = 0.0;
     if (!is_free(status[i])) continue;
-    free_flag[i] = 1;
+    free_flag[i] = lone[i] ? 0 : 1;
     const double gamma = epd::stokes_resistance(fp.viscosity, radius[i]);
     for (int d = 0; d < 3; d++) {
       resistance[i][d] = gamma;
@@ -419,7 +463,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
    of known velocity) and, with deposit contact, the electrode planes. A contact touching at the
    start of the step (gap <= 1.5 hmin) starts active; the others within reach are candidates
    that become active if the step would close them below hmin. An active contact ends the step
-   at the gap hmin (an overlap is pushed out to it) along the line of centres predicted for the
+   at the gap hmin (an overlap is kept, not pushed out) along the line of centres predicted for the
    end of the step, e: e . (r0 + dx_i - dx_j) = Ri + Rj + hmin. Then |r0 + d| >= e . (r0 + d):
    a held pair never overlaps, and its gap errs by |d - d_predicted|^2 / (2r) only.
 ------------------------------------------------------------------------------------------------- */
@@ -432,12 +476,15 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
   const double *radius = atom->radius;
   const tagint *tag = atom->tag;
   const int *type = atom->type;
+  // With deposit freeze, a free atom deposits where it meets a deposited atom or an electrode;
+  // an atom held in a cluster meets them as contacts (if_held), so that the cluster stops there.
+  const bool freeze = deposit_mode == DEPOSIT_FREEZE;
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
-    if (!contact_partner(i, j)) continue;
+    const bool deposit = freeze && status[j] == FROZEN + DEPOSITED;
+    if (!contact_partner(i, j) && !deposit) continue;
     const bool pair = is_free(status[j]);
     if (pair && tag[i] >= tag[j]) continue;
-    if (deposit_mode == DEPOSIT_FREEZE && is_deposited(status[i])) continue;
     // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
     // predicted for the end of the step (2 r - r0).
     double del0[3], del[3], end[3];
@@ -457,10 +504,14 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
       c.n[d] = end[d] / rend;
       c.na[d] = del[d] / r;
     }
-    const double hold = radius[i] + radius[j] + deposit_gap;
+    // A pair that starts closer than hmin (overlapping) is kept from closing, not pushed apart.
+    const double gap0 = sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]) -
+        radius[i] - radius[j];
+    const double hold = radius[i] + radius[j] + std::min(gap0, deposit_gap);
     c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
     if (!pair) c.partner_vn = c.n[0] * v[j][0] + c.n[1] * v[j][1] + c.n[2] * v[j][2];
     c.touching = p.touching;
+    c.if_held = deposit;
     const double gap = r - radius[i] - radius[j];
     if (vdw && vdw->acts_on_types(type[i], type[j])) {
       const epd::PairVanDerWaals law = vdw->evaluator(type[i], type[j]);
@@ -469,18 +520,18 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
     }
     contacts.push_back(c);
   }
-  if (deposit_mode != DEPOSIT_CONTACT) return;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const FixEPDField::Wall &w : field->wall_list()) {
+      // Every atom has its electrodes as candidates: a large fixed step may cross any gap.
       const double gap0 = w.side * (x0[i][w.dim] - w.coord) - radius[i];
-      if (gap0 > range_factor * radius[i]) continue;
       epd::Contact c;
       c.i = i;
       c.kind = epd::ContactKind::Wall;
       c.n[w.dim] = c.na[w.dim] = w.side;
-      c.closing = deposit_gap - gap0;
-      c.touching = gap0 <= 1.5 * deposit_gap;
+      c.closing = std::min(gap0, deposit_gap) - gap0;
+      c.touching = !freeze && gap0 <= 1.5 * deposit_gap;
+      c.if_held = freeze;
       contacts.push_back(c);
     }
   }
@@ -525,13 +576,15 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
                  sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] +
                       vterm[i][2] * vterm[i][2]));
     if (skin > 0.0) consider(epd::step_bound(0.5, skin, speed), tag[i], LIMIT_SKIN);
+    if (lone[i]) continue;    // its approach takes sub-steps of its own
     for (const FixEPDField::Wall &w : field->wall_list()) {
       // Closing allowed per step: xfrac of the gap, but never less than xfrac*hmin, so that a
       // gap collapsing under attraction is crossed in a few steps instead of ever more.
       const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
       if (deposit_mode == DEPOSIT_CONTACT && gap <= 1.5 * deposit_gap) continue;    // held
       const double closing = std::max({0.0, -w.side * v[i][w.dim], -w.side * vterm[i][w.dim]});
-      consider(epd::step_bound(xfrac, std::max(gap, deposit_gap), closing), tag[i], LIMIT_WALL);
+      const double cutoff = field->wall_lubrication().cutoff_factor * radius[i];
+      consider(epd::gap_step_bound(xfrac, gap, cutoff, deposit_gap, closing), tag[i], LIMIT_WALL);
     }
     // Secant stiffness of the explicit forces (but van der Waals, see assemble()) and the
     // resistance along the direction in which they changed (a stiff contact along a
@@ -555,7 +608,7 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
         prev[8] = (df[0] * adf[0] + df[1] * adf[1] + df[2] * adf[2]) / df2;
       }
     }
-    if (prev[7] > 0.0 && !constrained[i]) {    // a held atom's stiff forces are balanced
+    if (prev[7] > 0.0 && !held[i]) {    // a held atom's stiff forces are balanced
       const double stiffness = prev[7];
       const double relax = std::max(prev[8] / stiffness, sqrt(steps[i].mass / stiffness));
       consider(xfrac * relax, tag[i], LIMIT_STIFFNESS);
@@ -564,10 +617,11 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
 
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
+    if (lone[i]) continue;
     const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
     const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
     const double gap = r - radius[i] - radius[j];
-    if (r == 0.0 || gap > range_factor * std::max(radius[i], radius[j])) continue;
+    if (r == 0.0) continue;
     double now = 0.0, terminal = 0.0, rel[3];
     for (int d = 0; d < 3; d++) {
       rel[d] = v[i][d] - v[j][d];
@@ -582,7 +636,8 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
                LIMIT_SLIDE);
       continue;
     }
-    consider(epd::step_bound(xfrac, std::max(gap, deposit_gap), std::max({0.0, -now, -terminal})),
+    consider(epd::gap_step_bound(xfrac, gap, range_factor * std::max(radius[i], radius[j]),
+                                 deposit_gap, std::max({0.0, -now, -terminal})),
              tag[i], LIMIT_PAIR);
   }
   return limit;
@@ -692,6 +747,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
   const double kT = force->boltz * temperature;
   const double t_start = update->atime + (update->ntimestep - 1 - update->atimestep) * dt;
   std::vector<double> events;
+  advance_lone(dt, t_start, events);
 
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) {
@@ -728,17 +784,18 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
   forward_vec3(disp);    // deposited partners move too with deposit contact (frozen: zero)
 
   // Deposition events: the first time within the step at which the gap to an electrode or to a
-  // deposited atom reaches hmin (linear in the step's displacement). A contact holds the gap at
-  // hmin to round-off, hence the small tolerance with deposit contact.
-  const double reach = deposit_gap * (deposit_mode == DEPOSIT_CONTACT ? 1.0 + 1e-6 : 1.0);
+  // deposited atom reaches hmin (linear in the step's displacement). With deposit contact the
+  // gap is held at hmin from above, so touching (gap <= 1.5 hmin) counts.
+  const double reach_held = 1.5 * deposit_gap;
   for (int i = 0; i < nlocal; i++) {
-    if (!is_free(status[i])) continue;
+    if (!is_free(status[i]) || lone[i]) continue;    // lone atoms: events found in sub-steps
     double *dxi = disp[i];
     double first = 2.0, what = 0.0;
+    const bool by_contact = deposit_mode == DEPOSIT_CONTACT || constrained[i];
+    const double reach = by_contact ? reach_held : deposit_gap;
     auto locate = [&](double g0, double g1, double partner) {
       if (g1 > reach) return;
-      const double s = (g0 > deposit_gap && g0 > g1) ? std::min(1.0, (g0 - deposit_gap) / (g0 - g1))
-                                                     : 0.0;
+      const double s = (g0 > reach && g0 > g1) ? std::min(1.0, (g0 - deposit_gap) / (g0 - g1)) : 0.0;
       if (s < first) {
         first = s;
         what = partner;
@@ -767,8 +824,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
       deposit_time[i] = t_start + first * dt;
       touched[i] = what;
       if (deposit_mode == DEPOSIT_FREEZE) {
-        // Frozen at the located position; a held atom completes the step with its partners,
-        // which have moved along (a small overshoot, within the gap bound of the step).
+        // Frozen at the located position; a held atom, stopped at hmin by its contact with
+        // the electrode or the deposit, where its cluster stops.
         for (int d = 0; d < 3; d++) {
           if (!constrained[i]) dxi[d] *= first;
           v[i][d] = 0.0;
@@ -777,7 +834,12 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
       events.insert(events.end(), {deposit_time[i], (double) tag[i], radius[i], x[i][0] + dxi[0],
                                    x[i][1] + dxi[1], x[i][2] + dxi[2], what});
     }
-    for (int d = 0; d < 3; d++) x[i][d] += dxi[d];
+  }
+
+  // Positions after every event is found (the partners' gaps are those of the step's start).
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    for (int d = 0; d < 3; d++) x[i][d] += disp[i][d];
 
     if (omega && torque && !(deposit_mode == DEPOSIT_FREEZE && deposit_time[i] >= 0.0)) {
       const double moment = 0.4 * rmass[i] * radius[i] * radius[i];
@@ -787,6 +849,66 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     }
   }
   record_events(events);
+}
+
+// Lone atoms over the step, each with sub-steps of its own: new velocity, displacement and,
+// where it reaches the electrode or the deposit, its deposition event.
+void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double> &events)
+{
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const int *type = atom->type;
+  const epd::FieldParameters &fp = field->field_parameters();
+  epd::LoneSettings settings;
+  settings.viscosity = fp.viscosity;
+  settings.wall_lubrication = field->wall_lubrication_enabled();
+  settings.wall = field->wall_lubrication();
+  if (lubricate) settings.lubrication = lubricate->lubrication();
+  settings.hmin = deposit_gap;
+  settings.xfrac = xfrac;
+  settings.min_substep = dtmin;
+  std::vector<epd::Electrode> walls;
+  for (const FixEPDField::Wall &w : field->wall_list())
+    walls.push_back({w.dim, w.side, w.coord, 2 * w.dim + (w.side > 0 ? 0 : 1)});
+  std::vector<epd::FixedPartner> partners;
+  const epd::LoneApproach approach;
+  bigint count = 0;
+  for (int i = 0; i < nlocal; i++) {
+    if (!lone[i]) continue;
+    partners.clear();
+    for (int k = near_first[i]; k < near_first[i] + near_count[i]; k++) {
+      const int j = near[k].j;
+      epd::FixedPartner p;
+      for (int d = 0; d < 3; d++) p.x[d] = x[j][d];
+      p.radius = radius[j];
+      p.tag = atom->tag[j];
+      p.lubricated = lubricate && lubricate->acts_on_types(type[i], type[j]);
+      p.attracts = vdw && vdw->acts_on_types(type[i], type[j]);
+      if (p.attracts) p.vdw = vdw->evaluator(type[i], type[j]);
+      partners.push_back(p);
+    }
+    // The force array holds the attraction at the start of the step, re-evaluated here.
+    double fvdw[3], fconst[3];
+    epd::LoneApproach::attraction(x[i], radius[i], partners, fvdw);
+    for (int d = 0; d < 3; d++) fconst[d] = atom->f[i][d] - fvdw[d];
+    const double mass = steps[i].mass;
+    const epd::LoneResult res =
+        approach.integrate(x[i], atom->v[i], radius[i], mass, fconst, partners, walls, settings, dt);
+    count += res.substeps;
+    for (int d = 0; d < 3; d++) {
+      vnew[i][d] = res.v[d];
+      disp[i][d] = res.dx[d];
+    }
+    if (res.deposited && deposit_time[i] < 0.0) {
+      deposit_time[i] = t_start + res.event_time;
+      touched[i] = (double) res.touched;
+      events.insert(events.end(), {deposit_time[i], (double) atom->tag[i], radius[i],
+                                   x[i][0] + disp[i][0], x[i][1] + disp[i][1],
+                                   x[i][2] + disp[i][2], touched[i]});
+    }
+  }
+  MPI_Allreduce(&count, &substeps_last, 1, MPI_LMP_BIGINT, MPI_SUM, world);
 }
 
 // New velocities (vnew) and displacements (disp) of the free atoms for the assembled system.
@@ -927,8 +1049,10 @@ double FixEPDIntegrate::compute_vector(int n)
       return (double) last_clamped;
     case 7:
       return solver.nactive;
-    default:
+    case 8:
       return (double) solver.sweeps;
+    default:
+      return (double) substeps_last;
   }
 }
 

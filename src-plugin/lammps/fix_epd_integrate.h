@@ -12,6 +12,7 @@ FixStyle(epd/integrate,FixEPDIntegrate);
 #define LMP_FIX_EPD_INTEGRATE_H
 
 #include "epd_integrator.h"
+#include "epd_lone_approach.h"
 #include "epd_physics.h"
 #include "epd_step_solver.h"
 #include "fix.h"
@@ -93,7 +94,12 @@ class FixEPDIntegrate : public Fix {
   bool resistance_varies;    // walls or pair lubrication: resistances depend on position
   std::vector<epd::ExponentialStep> steps;
   std::vector<unsigned char> free_flag;       // per local atom: integrated here
-  std::vector<unsigned char> constrained;     // per local atom: held by a contact in the last step
+  std::vector<unsigned char> constrained;     // per local atom: moved by a contact this step
+  std::vector<unsigned char> held;            // per local atom: touching at the step's start
+  std::vector<unsigned char> lone;            // per local atom: sub-stepped alone (see find_lone)
+  std::vector<int> near_first, near_count;    // per local atom: its run of entries in `near`
+  bool substep;                               // sub-steps of lone approaches (adapt, freeze)
+  bigint substeps_last;                       // sub-steps taken in the last step (global)
 
   // Pairs within reach of any interaction, found once per step at its start and reused by the
   // midpoint pass and the step control.
@@ -138,6 +144,9 @@ class FixEPDIntegrate : public Fix {
   void grow_scratch();
   void destroy_scratch();
   void find_near_pairs();
+  void find_held();
+  void find_lone();
+  void advance_lone(double dt, double t_start, std::vector<double> &events);
   void assemble(double **x, bool midpoint);
   void add_contacts(double **x, bool midpoint);
   void advance_free(double dt);

@@ -1,0 +1,235 @@
+/* Local sub-steps of a lone approach, host-independent (fix epd/integrate, deposit freeze).
+
+   A free particle whose only neighbours within reach of any interaction are fixed (deposited)
+   particles moves independently of every other free particle over a global step: nothing it
+   does changes their motion, and nothing they do reaches it (the global step keeps each
+   particle's move within half the neighbour skin). Its final approach to the electrode or to
+   the deposit, where the gap shrinks geometrically and the resistance grows like 1/h, is then
+   integrated here with sub-steps of its own, with its forces re-evaluated at each one, instead
+   of holding the step of the whole system (the cost of a deposition event is then that of one
+   particle, not of all: individual time steps as in N-body codes).
+
+   Each sub-step is the scheme of the global step: the exponential step under the resistance and
+   the forces at the start, then again at the midpoint (second order); it moves at most xfrac of
+   each gap (never less than xfrac hmin). The deposition event is located linearly within the
+   sub-step where a gap reaches hmin. */
+
+#ifndef EPD_LONE_APPROACH_H
+#define EPD_LONE_APPROACH_H
+
+#include "epd_integrator.h"
+#include "epd_physics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace epd {
+
+struct FixedPartner {
+  double x[3];
+  double radius;
+  long long tag;
+  bool lubricated;    // pair lubrication acts between the two types
+  bool attracts;      // van der Waals acts between the two types
+  PairVanDerWaals vdw;
+};
+
+struct Electrode {
+  int dim;
+  int side;    // +1: the fluid is at larger coordinates (a lo face); -1: a hi face
+  double coord;
+  int face;    // 0..5: xlo xhi ylo yhi zlo zhi
+};
+
+struct LoneSettings {
+  double viscosity = 0.0;
+  bool wall_lubrication = true;
+  WallLubrication wall;
+  PairLubrication lubrication;
+  double hmin = kDefaultGapFloor;    // deposition gap
+  double xfrac = 0.1;
+  double min_substep = 0.0;          // floor of a sub-step (s), dtmin of the fix
+  long max_substeps = 10000000;
+};
+
+struct LoneResult {
+  double dx[3] = {0.0, 0.0, 0.0};
+  double v[3] = {0.0, 0.0, 0.0};
+  bool deposited = false;
+  double event_time = 0.0;    // from the start of the step (s)
+  long long touched = 0;      // partner tag, or -1 - face for an electrode
+  long substeps = 0;
+};
+
+// Step bound of one gap: up to the interaction cut-off in one go (the forces do not change
+// before it), then xfrac of the gap per step, never less than xfrac hmin.
+inline double gap_step_bound(double xfrac, double gap, double cutoff, double hmin, double closing)
+{
+  if (!(closing > 0.0)) return HUGE_VAL;
+  if (gap > cutoff) return (gap - cutoff + xfrac * cutoff) / closing;
+  return xfrac * std::max(gap, hmin) / closing;
+}
+
+class LoneApproach {
+ public:
+  // Integrates a particle (position x0, velocity v0, radius, inertia mass; mass 0: overdamped)
+  // over dt under the constant force f_const (everything but the van der Waals attraction of
+  // the partners, which is re-evaluated) among fixed partners and electrodes.
+  LoneResult integrate(const double x0[3], const double v0[3], double radius, double mass,
+                       const double f_const[3], const std::vector<FixedPartner> &partners,
+                       const std::vector<Electrode> &walls, const LoneSettings &s,
+                       double dt) const
+  {
+    LoneResult out;
+    double x[3] = {x0[0], x0[1], x0[2]}, v[3] = {v0[0], v0[1], v0[2]};
+    double t = 0.0;
+    while (t < dt && out.substeps < s.max_substeps) {
+      double a[3][3], g[3], vterm[3];
+      system_at(x, radius, f_const, partners, walls, s, a, g);
+      ExponentialStep step(a, mass);
+      step.terminal(g, vterm);
+      double h = std::min(dt - t, bound(x, v, vterm, radius, partners, walls, s));
+      if (h < s.min_substep) h = std::min(dt - t, s.min_substep);
+      if (t + h > dt || dt - (t + h) < 1e-12 * dt) h = dt - t;
+
+      // pass 1 at the start, pass 2 at the midpoint
+      double v1[3] = {v[0], v[1], v[2]}, d1[3];
+      step.set_step(h);
+      step.advance(g, v1, d1);
+      const double xm[3] = {x[0] + 0.5 * d1[0], x[1] + 0.5 * d1[1], x[2] + 0.5 * d1[2]};
+      system_at(xm, radius, f_const, partners, walls, s, a, g);
+      ExponentialStep mid(a, mass);
+      mid.set_step(h);
+      double v2[3] = {v[0], v[1], v[2]}, d2[3];
+      mid.advance(g, v2, d2);
+      out.substeps++;
+
+      double first = 2.0;
+      long long what = 0;
+      locate_event(x, d2, radius, partners, walls, s.hmin, first, what);
+      if (first <= 1.0) {
+        for (int k = 0; k < 3; k++) x[k] += first * d2[k];
+        out.deposited = true;
+        out.event_time = t + first * h;
+        out.touched = what;
+        for (double &c : v) c = 0.0;
+        break;
+      }
+      for (int k = 0; k < 3; k++) {
+        x[k] += d2[k];
+        v[k] = v2[k];
+      }
+      t += h;
+    }
+    for (int k = 0; k < 3; k++) {
+      out.dx[k] = x[k] - x0[k];
+      out.v[k] = v[k];
+    }
+    return out;
+  }
+
+  // Sum of the partners' van der Waals forces at x (to split a host's force array).
+  static void attraction(const double x[3], double radius,
+                         const std::vector<FixedPartner> &partners, double f[3])
+  {
+    f[0] = f[1] = f[2] = 0.0;
+    for (const FixedPartner &p : partners) {
+      if (!p.attracts) continue;
+      const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
+      const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+      const double gap = r - radius - p.radius;
+      if (r == 0.0 || !p.vdw.acts(radius, p.radius, gap)) continue;
+      const double fr = p.vdw.force_over_r(radius, p.radius, gap, r);
+      for (int k = 0; k < 3; k++) f[k] += fr * del[k];
+    }
+  }
+
+ private:
+  static void system_at(const double x[3], double radius, const double f_const[3],
+                        const std::vector<FixedPartner> &partners,
+                        const std::vector<Electrode> &walls, const LoneSettings &s,
+                        double a[3][3], double g[3])
+  {
+    const double gamma = stokes_resistance(s.viscosity, radius);
+    for (int i = 0; i < 3; i++)
+      for (int j = 0; j < 3; j++) a[i][j] = (i == j) ? gamma : 0.0;
+    attraction(x, radius, partners, g);
+    for (int k = 0; k < 3; k++) g[k] += f_const[k];
+    for (const Electrode &w : walls) {
+      const double gap = w.side * (x[w.dim] - w.coord) - radius;
+      if (s.wall_lubrication && s.wall.acts(radius, gap))
+        a[w.dim][w.dim] += s.wall.resistance(radius, gap);
+    }
+    for (const FixedPartner &p : partners) {
+      if (!p.lubricated) continue;
+      const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
+      const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+      const double gap = r - radius - p.radius;
+      if (r == 0.0 || !s.lubrication.acts(radius, p.radius, gap)) continue;
+      const double beta = s.lubrication.resistance(radius, p.radius, gap);
+      for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) a[i][j] += beta * del[i] * del[j] / (r * r);
+    }
+  }
+
+  static double bound(const double x[3], const double v[3], const double vterm[3], double radius,
+                      const std::vector<FixedPartner> &partners,
+                      const std::vector<Electrode> &walls, const LoneSettings &s)
+  {
+    double limit = HUGE_VAL;
+    for (const Electrode &w : walls) {
+      const double gap = w.side * (x[w.dim] - w.coord) - radius;
+      const double closing = std::max({0.0, -w.side * v[w.dim], -w.side * vterm[w.dim]});
+      limit = std::min(limit, gap_step_bound(s.xfrac, gap, s.wall.cutoff_factor * radius, s.hmin,
+                                             closing));
+    }
+    for (const FixedPartner &p : partners) {
+      const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
+      const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+      if (r == 0.0) continue;
+      const double gap = r - radius - p.radius;
+      double now = 0.0, term = 0.0;
+      for (int k = 0; k < 3; k++) {
+        now += v[k] * del[k] / r;
+        term += vterm[k] * del[k] / r;
+      }
+      const double cutoff = s.lubrication.cutoff_factor * std::max(radius, p.radius);
+      limit = std::min(limit, gap_step_bound(s.xfrac, gap, cutoff, s.hmin,
+                                             std::max({0.0, -now, -term})));
+    }
+    return limit;
+  }
+
+  static void locate_event(const double x[3], const double d[3], double radius,
+                           const std::vector<FixedPartner> &partners,
+                           const std::vector<Electrode> &walls, double hmin, double &first,
+                           long long &what)
+  {
+    auto consider = [&](double g0, double g1, long long who) {
+      if (g1 > hmin) return;
+      const double frac = (g0 > hmin && g0 > g1) ? (g0 - hmin) / (g0 - g1) : 0.0;
+      if (frac < first) {
+        first = frac;
+        what = who;
+      }
+    };
+    for (const Electrode &w : walls) {
+      const double g0 = w.side * (x[w.dim] - w.coord) - radius;
+      consider(g0, g0 + w.side * d[w.dim], -1 - w.face);
+    }
+    for (const FixedPartner &p : partners) {
+      double r0 = 0.0, r1 = 0.0;
+      for (int k = 0; k < 3; k++) {
+        const double del = x[k] - p.x[k];
+        r0 += del * del;
+        r1 += (del + d[k]) * (del + d[k]);
+      }
+      consider(std::sqrt(r0) - radius - p.radius, std::sqrt(r1) - radius - p.radius, p.tag);
+    }
+  }
+};
+
+}    // namespace epd
+
+#endif
