@@ -138,7 +138,7 @@ class LoneApproach {
       if (!p.attracts) continue;
       const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
       const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-      const double gap = r - radius - p.radius;
+      const double gap = surface_gap(r, radius, p.radius);
       if (r == 0.0 || !p.vdw.acts(radius, p.radius, gap)) continue;
       const double fr = p.vdw.force_over_r(radius, p.radius, gap, r);
       for (int k = 0; k < 3; k++) f[k] += fr * del[k];
@@ -157,7 +157,7 @@ class LoneApproach {
     attraction(x, radius, partners, g);
     for (int k = 0; k < 3; k++) g[k] += f_const[k];
     for (const Electrode &w : walls) {
-      const double gap = w.side * (x[w.dim] - w.coord) - radius;
+      const double gap = wall_gap(x[w.dim], w.coord, w.side, radius);
       if (s.wall_lubrication && s.wall.acts(radius, gap))
         a[w.dim][w.dim] += s.wall.resistance(radius, gap);
     }
@@ -165,7 +165,7 @@ class LoneApproach {
       if (!p.lubricated) continue;
       const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
       const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-      const double gap = r - radius - p.radius;
+      const double gap = surface_gap(r, radius, p.radius);
       if (r == 0.0 || !s.lubrication.acts(radius, p.radius, gap)) continue;
       const double beta = s.lubrication.resistance(radius, p.radius, gap);
       for (int i = 0; i < 3; i++)
@@ -179,7 +179,7 @@ class LoneApproach {
   {
     double limit = HUGE_VAL;
     for (const Electrode &w : walls) {
-      const double gap = w.side * (x[w.dim] - w.coord) - radius;
+      const double gap = wall_gap(x[w.dim], w.coord, w.side, radius);
       const double closing = std::max({0.0, -w.side * v[w.dim], -w.side * vterm[w.dim]});
       limit = std::min(limit, gap_step_bound(s.xfrac, gap, s.wall.cutoff_factor * radius, s.hmin,
                                              closing));
@@ -188,7 +188,7 @@ class LoneApproach {
       const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
       const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
       if (r == 0.0) continue;
-      const double gap = r - radius - p.radius;
+      const double gap = surface_gap(r, radius, p.radius);
       double now = 0.0, term = 0.0;
       for (int k = 0; k < 3; k++) {
         now += v[k] * del[k] / r;
@@ -215,7 +215,7 @@ class LoneApproach {
       }
     };
     for (const Electrode &w : walls) {
-      const double g0 = w.side * (x[w.dim] - w.coord) - radius;
+      const double g0 = wall_gap(x[w.dim], w.coord, w.side, radius);
       consider(g0, g0 + w.side * d[w.dim], -1 - w.face);
     }
     for (const FixedPartner &p : partners) {
@@ -225,7 +225,8 @@ class LoneApproach {
         r0 += del * del;
         r1 += (del + d[k]) * (del + d[k]);
       }
-      consider(std::sqrt(r0) - radius - p.radius, std::sqrt(r1) - radius - p.radius, p.tag);
+      consider(surface_gap(std::sqrt(r0), radius, p.radius), surface_gap(std::sqrt(r1), radius, p.radius),
+               p.tag);
     }
   }
 };

@@ -112,6 +112,38 @@ inline FieldForces field_forces(const FieldParameters &p, double radius, double 
 // Pair terms. h is the surface gap r - Ri - Rj (negative on overlap).
 // ---------------------------------------------------------------------------------------------
 
+// The surface gap of two spheres whose centres are r apart (negative on overlap). The radii are
+// summed first, which is commutative in floating point, so that both atoms of a pair, on any
+// rank and in any host, get the same bits: the attraction at contact is steep (dF/dh = 2F/h)
+// and a one-ulp difference in h would leave a 1e-11 share of it uncancelled in a held pair.
+inline double surface_gap(double r, double ri, double rj)
+{
+  return r - (ri + rj);
+}
+
+// Line of centres of a pair: del = xi - xj, its length r, the surface gap and the unit normal n
+// from j to i (zero for coincident centres, which have no line of centres).
+struct PairGeometry {
+  double del[3], r, gap, n[3];
+};
+
+inline PairGeometry pair_geometry(const double xi[3], const double xj[3], double ri, double rj)
+{
+  PairGeometry g;
+  for (int d = 0; d < 3; d++) g.del[d] = xi[d] - xj[d];
+  g.r = std::sqrt(g.del[0] * g.del[0] + g.del[1] * g.del[1] + g.del[2] * g.del[2]);
+  g.gap = surface_gap(g.r, ri, rj);
+  for (int d = 0; d < 3; d++) g.n[d] = (g.r > 0.0) ? g.del[d] / g.r : 0.0;
+  return g;
+}
+
+// The gap of a sphere to an electrode plane: side +1 for a lo face (fluid at larger
+// coordinates), -1 for a hi face.
+inline double wall_gap(double x, double coord, int side, double radius)
+{
+  return side * (x - coord) - radius;
+}
+
 // Eq 18.
 inline double reduced_radius(double ri, double rj)
 {

@@ -166,7 +166,7 @@ void FixEPDField::post_force(int /*vflag*/)
     double wall_force[3] = {0.0, 0.0, 0.0};
     bool near_wall = false;
     for (const Wall &w : walls) {
-      const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
+      const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
       if (!wall_lubrication_on || !wall_lub.acts(radius[i], gap)) continue;
       near_wall = true;
       wall_force[w.dim] -= wall_lub.resistance(radius[i], gap) * v[i][w.dim];

@@ -269,7 +269,7 @@ void FixEPDIntegrate::find_near_pairs()
       const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
       const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
       if (r == 0.0) continue;
-      const double gap = r - radius[i] - radius[j];
+      const double gap = epd::surface_gap(r, radius[i], radius[j]);
       const double reach = gap - skin;
       bool within = reach <= range_factor * std::max(radius[i], radius[j]);
       if (lubricate && lubricate->acts_on_types(type[i], type[j]))
@@ -312,7 +312,7 @@ void FixEPDIntegrate::find_held()
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const FixEPDField::Wall &w : field->wall_list())
-      if (w.side * (atom->x[i][w.dim] - w.coord) - atom->radius[i] <= 1.5 * deposit_gap)
+      if (epd::wall_gap(atom->x[i][w.dim], w.coord, w.side, atom->radius[i]) <= 1.5 * deposit_gap)
         held[i] = 1;
   }
 }
@@ -363,7 +363,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
       fext[i][d] = f[i][d];
     }
     for (const FixEPDField::Wall &w : field->wall_list()) {
-      const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
+      const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
       if (field->wall_lubrication_enabled() && wall.acts(radius[i], gap))
         resistance[i][w.dim] += wall.resistance(radius[i], gap);
     }
@@ -383,7 +383,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
         const double del[3] = {pos[i][0] - pos[j][0], pos[i][1] - pos[j][1],
                                pos[i][2] - pos[j][2]};
         const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-        const double gap = r - radius[i] - radius[j];
+        const double gap = epd::surface_gap(r, radius[i], radius[j]);
         if (r == 0.0 || !pair.acts(radius[i], radius[j], gap)) continue;
         const double fpair = pair.force_over_r(radius[i], radius[j], gap, r);
         for (int d = 0; d < 3; d++) fext[i][d] += sign * fpair * del[d];
@@ -400,7 +400,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
     const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
     if (r == 0.0) continue;
-    const double gap = r - radius[i] - radius[j];
+    const double gap = epd::surface_gap(r, radius[i], radius[j]);
     const double n[3] = {del[0] / r, del[1] / r, del[2] / r};
     // The adhesion that holds a touching pair is internal to it: cancelled while the contact
     // holds. The van der Waals force is taken at the midpoint and its capture resolved by the
@@ -505,14 +505,15 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
       c.na[d] = del[d] / r;
     }
     // A pair that starts closer than hmin (overlapping) is kept from closing, not pushed apart.
-    const double gap0 = sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]) -
-        radius[i] - radius[j];
+    const double gap0 =
+        epd::surface_gap(sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]),
+                         radius[i], radius[j]);
     const double hold = radius[i] + radius[j] + std::min(gap0, deposit_gap);
     c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
     if (!pair) c.partner_vn = c.n[0] * v[j][0] + c.n[1] * v[j][1] + c.n[2] * v[j][2];
     c.touching = p.touching;
     c.if_held = deposit;
-    const double gap = r - radius[i] - radius[j];
+    const double gap = epd::surface_gap(r, radius[i], radius[j]);
     if (vdw && vdw->acts_on_types(type[i], type[j])) {
       const epd::PairVanDerWaals law = vdw->evaluator(type[i], type[j]);
       if (law.acts(radius[i], radius[j], gap))
@@ -524,7 +525,7 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
     if (!is_free(status[i])) continue;
     for (const FixEPDField::Wall &w : field->wall_list()) {
       // Every atom has its electrodes as candidates: a large fixed step may cross any gap.
-      const double gap0 = w.side * (x0[i][w.dim] - w.coord) - radius[i];
+      const double gap0 = epd::wall_gap(x0[i][w.dim], w.coord, w.side, radius[i]);
       epd::Contact c;
       c.i = i;
       c.kind = epd::ContactKind::Wall;
@@ -580,7 +581,7 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
     for (const FixEPDField::Wall &w : field->wall_list()) {
       // Closing allowed per step: xfrac of the gap, but never less than xfrac*hmin, so that a
       // gap collapsing under attraction is crossed in a few steps instead of ever more.
-      const double gap = w.side * (x[i][w.dim] - w.coord) - radius[i];
+      const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
       if (deposit_mode == DEPOSIT_CONTACT && gap <= 1.5 * deposit_gap) continue;    // held
       const double closing = std::max({0.0, -w.side * v[i][w.dim], -w.side * vterm[i][w.dim]});
       const double cutoff = field->wall_lubrication().cutoff_factor * radius[i];
@@ -620,7 +621,7 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
     if (lone[i]) continue;
     const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
     const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-    const double gap = r - radius[i] - radius[j];
+    const double gap = epd::surface_gap(r, radius[i], radius[j]);
     if (r == 0.0) continue;
     double now = 0.0, terminal = 0.0, rel[3];
     for (int d = 0; d < 3; d++) {
@@ -636,11 +637,40 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
                LIMIT_SLIDE);
       continue;
     }
+    const double closing = std::max({0.0, -now, -terminal});
+    if (capturing(i, j, gap, closing)) {
+      // A capture accelerates to contact: the step need only not outrun its present closing
+      // rate; the contact constraint catches the pair at hmin within the step.
+      consider((gap - deposit_gap) / closing, tag[i], LIMIT_PAIR);
+      continue;
+    }
     consider(epd::gap_step_bound(xfrac, gap, range_factor * std::max(radius[i], radius[j]),
-                                 deposit_gap, std::max({0.0, -now, -terminal})),
+                                 deposit_gap, closing),
              tag[i], LIMIT_PAIR);
   }
   return limit;
+}
+
+// Whether the pair (i, j), closing at `closing`, is captured by the van der Waals attraction:
+// two atoms that can hold a contact, whose closing speed under their attraction alone (against
+// the lubrication and the Stokes drag of the pair) is at least half of the closing speed.
+// Such an approach accelerates (the attraction grows like 1/h^2, the lubrication like 1/h).
+bool FixEPDIntegrate::capturing(int i, int j, double gap, double closing) const
+{
+  if (!(closing > 0.0) || !vdw || gap <= deposit_gap || !contact_partner(i, j)) return false;
+  const int *type = atom->type;
+  if (!vdw->acts_on_types(type[i], type[j])) return false;
+  const double *radius = atom->radius;
+  const epd::PairVanDerWaals law = vdw->evaluator(type[i], type[j]);
+  if (!law.acts(radius[i], radius[j], gap)) return false;
+  const double mu = field->field_parameters().viscosity;
+  const double gi = epd::stokes_resistance(mu, radius[i]), gj = epd::stokes_resistance(mu, radius[j]);
+  double resistance = gi * gj / (gi + gj);
+  if (lubricate && lubricate->acts_on_types(type[i], type[j])) {
+    const epd::PairLubrication lub = lubricate->lubrication();
+    if (lub.acts(radius[i], radius[j], gap)) resistance += lub.resistance(radius[i], radius[j], gap);
+  }
+  return law.attraction(radius[i], radius[j], gap) / resistance >= 0.5 * closing;
 }
 
 void FixEPDIntegrate::choose_dt(bool at_run_start)
@@ -702,7 +732,7 @@ void FixEPDIntegrate::setup(int /*vflag*/)
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i]) || deposit_time[i] >= 0.0) continue;
     for (const FixEPDField::Wall &w : field->wall_list()) {
-      const double gap = w.side * (x[i][w.dim] - w.coord) - atom->radius[i];
+      const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, atom->radius[i]);
       if (gap > deposit_gap || deposit_time[i] >= 0.0) continue;
       deposit_time[i] = now;
       touched[i] = -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1));
@@ -803,7 +833,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     };
     if (deposit_time[i] < 0.0) {
       for (const FixEPDField::Wall &w : field->wall_list()) {
-        const double g0 = w.side * (x[i][w.dim] - w.coord) - radius[i];
+        const double g0 = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
         locate(g0, g0 + w.side * dxi[w.dim], -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1)));
       }
       for (const NearPair &p : near) {
@@ -816,7 +846,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
           r0 += del * del;
           r1 += del1 * del1;
         }
-        locate(sqrt(r0) - radius[i] - radius[j], sqrt(r1) - radius[i] - radius[j],
+        locate(epd::surface_gap(sqrt(r0), radius[i], radius[j]),
+               epd::surface_gap(sqrt(r1), radius[i], radius[j]),
                (double) tag[j]);
       }
     }

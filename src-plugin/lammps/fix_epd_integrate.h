@@ -155,6 +155,7 @@ class FixEPDIntegrate : public Fix {
   int record_events(const std::vector<double> &events);    // returns the global count
   void forward_vec3(double **vec);
   bool contact_partner(int i, int j) const;
+  bool capturing(int i, int j, double gap, double closing) const;
 };
 
 }    // namespace LAMMPS_NS

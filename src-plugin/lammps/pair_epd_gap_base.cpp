@@ -102,7 +102,7 @@ bool PairEPDGapBase::gap_in_range(double ri, double rj, double rsq, double &r, d
   // Coincident centres have no line of centres: such a pair exerts no force.
   if (rsq > reach * reach || rsq == 0.0) return false;
   r = sqrt(rsq);
-  gap = r - ri - rj;
+  gap = epd::surface_gap(r, ri, rj);
   return true;
 }
 
