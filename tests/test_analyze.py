@@ -563,10 +563,10 @@ fix epd all epd/field efield 2e6 0 0 zeta -1e-3 viscosity 1e-3 permittivity 78 &
 fix int all epd/integrate deposit freeze hmin 4e-10 log deposition.int.log
 thermo_style custom step time dt f_int
 thermo_modify format float %.17g
-thermo 50
+thermo 10
 dump d all custom 2 dump.epd id type radius x y z vx vy vz f_int
 dump_modify d time yes sort id format float %.17g
-dump d2 all custom 50 dump.notime id type radius x y z vx vy vz f_int
+dump d2 all custom 10 dump.notime id type radius x y z vx vy vz f_int
 dump_modify d2 sort id format float %.17g
 timestep 1e-4
 run 100 post no
@@ -575,6 +575,7 @@ fix int all epd/integrate adapt 0.05 1e-12 1e-2 deposit freeze hmin 4e-10 log de
 variable ndep equal f_int
 fix stop all halt 1 v_ndep >= 6 error continue
 run 100000
+write_dump all custom final.epd id radius f_int modify sort id format float %.17g
 """
 E_FIELD, RADII = 2e6, np.array([20, 10, 50, 5, 30, 15]) * 1e-6
 
@@ -599,8 +600,9 @@ def test_end_to_end_lammps_deposition(workdir, capsys):
     np.testing.assert_allclose(table["radius_m"], RADII, rtol=1e-12)
     tlog = dict(zip(log[:, 1].astype(int), log[:, 0]))
     np.testing.assert_allclose(table["deposition_time_s"], [tlog[i] for i in ids], rtol=1e-15)
-    # the dump's f_int column of the last frame holds the same times
-    np.testing.assert_allclose(frames[-1]["f_int"], [tlog[i] for i in ids], rtol=1e-12)
+    # the f_int column of the final state holds the same times
+    (final,) = read_dump(workdir / "final.epd")
+    np.testing.assert_allclose(final["f_int"], [tlog[i] for i in ids], rtol=1e-12)
     np.testing.assert_array_equal(table["order"], independent_ranks(table["deposition_time_s"]))
     touched = dict(zip(log[:, 1].astype(int), log[:, 6].astype(int)))
     assert touched[2] == 1 and all(touched[i] == -1 for i in (1, 3, 4, 5, 6))

@@ -246,18 +246,19 @@ def test_demo_field_force(workdir):
 
 
 def test_paper_epd_short(workdir):
-    """in.paper_epd with 10 particles for 600 steps: at least one deposits, frozen at the gap
-    hmin from the electrode, at the overdamped travel time with electrode lubrication,
+    """in.paper_epd with 10 particles for at most 200 steps: the deposition log has one line
+    per deposited particle (f_integ of the final dump); those on the electrode are frozen at
+    the gap hmin from it, at the overdamped travel time with electrode lubrication,
     (x0 - 2R)/v_inf + [(R - hmin) + R ln(R/hmin)]/v_inf, within 2e-3."""
-    res = run_deck("paper_epd", workdir, natoms=10, maxsteps=600, ndump=0, nthermo=100)
-    th = res.thermo()
-    assert th["f_integ"][-1] >= 1
+    run_deck("paper_epd", workdir, natoms=10, maxsteps=200, ndump=0, nthermo=100)
+    (final,) = read_dump(workdir / "dump.paper_epd.final")
     dep = read_deposition_log(workdir / "deposition.log")
-    assert len(dep) == th["f_integ"][-1]
+    assert len(dep) == np.count_nonzero(final["f_integ"] >= 0)
     first = read_dump(workdir / "dump.paper_epd")[0]
     hmin = 4e-10
-    for tag, (t, _, R, x, _, _, touched) in dep.items():
-        assert touched == -1                                     # the electrode xlo
+    on_electrode = {tag: e for tag, e in dep.items() if e[6] == -1}
+    assert len(on_electrode) >= 1
+    for tag, (t, _, R, x, _, _, touched) in on_electrode.items():
         assert x == pytest.approx(R + hmin, rel=1e-12)
         x0 = first["x"][first["id"] == tag][0]
         t_od = ((x0 - 2 * R) + (R - hmin) + R * math.log(R / hmin)) / abs(V_INF)

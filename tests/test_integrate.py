@@ -276,14 +276,16 @@ def test_added_mass_inertia_not_gravity(rho_f, tmp_path):
 _WALL_CACHE: dict = {}
 
 
-def wall_approach(root: Path, R, xfrac):
+def wall_approach(root: Path, R, xfrac, substep="yes"):
     """Overdamped approach to the electrode xlo (x = 0): start at h0 = R (inside the Eq 21
     cut-off) with the local terminal velocity -v_inf/(1 + R/h0), deposit freeze at
-    hmin = 1e-3 R. Returns (result, thermo, deposition time, final x, number of steps)."""
-    key = (R, xfrac)
+    hmin = 1e-3 R; `substep yes` (the default: the lone particle takes sub-steps of its own)
+    or `no` (the global adaptive step). Returns (result, thermo, deposition time, final x,
+    number of steps)."""
+    key = (R, xfrac, substep)
     if key in _WALL_CACHE:
         return _WALL_CACHE[key]
-    wd = root / f"wall_R{R:g}_x{xfrac:g}"
+    wd = root / f"wall_R{R:g}_x{xfrac:g}_sub{substep}"
     wd.mkdir(parents=True, exist_ok=True)
     vinf = abs(v_inf_vec((E_PAPER, 0.0, 0.0))[0])
     h0, hmin = R, 1e-3 * R
@@ -293,7 +295,7 @@ def wall_approach(root: Path, R, xfrac):
     deck = (header("f p p", skin=R) + f"timestep {fmt(tau)}\n"
             + field_line(extra="wall xlo 0.0")
             + f"fix int all epd/integrate adapt {fmt(xfrac)} {fmt(1e-6 * tau)} 1e3 "
-              f"deposit freeze hmin {fmt(hmin)} log dep.log\n"
+              f"deposit freeze hmin {fmt(hmin)} substep {substep} log dep.log\n"
             + "variable ndep equal f_int\n"
             + "fix stop all halt 1 v_ndep >= 1 error continue\n"
             + thermo_lines(1) + "run 100000\n"
@@ -324,7 +326,7 @@ def test_adapt_time_is_sum_of_steps(wall_root):
     `time` at step n equals the sum of the steps taken so far (the `dt` column, which is the
     step about to be taken) within 1e-12 relative; f_ID[1] (dt chosen for the next step)
     equals that dt; the deposition time lies within the last step."""
-    res, th, tdep, _, nsteps = wall_approach(wall_root, 50e-6, 0.05)
+    res, th, tdep, _, nsteps = wall_approach(wall_root, 50e-6, 0.05, substep="no")
     t, dt, dnext = th["Time"], th["Dt"], th["f_int[1]"]
     assert len(np.unique(dt)) > nsteps // 2, "the step is not adapted"
     cum = np.concatenate([[0.0], np.cumsum(dt[:-1])])
@@ -333,18 +335,20 @@ def test_adapt_time_is_sum_of_steps(wall_root):
     assert t[-2] <= tdep <= t[-1], (t[-2], tdep, t[-1])
 
 
+@pytest.mark.parametrize("substep", ["yes", "no"])
 @pytest.mark.parametrize("R", [1e-6, 50e-6], ids=["R1um", "R50um"])
-def test_adapt_wall_approach_converges(R, wall_root):
+def test_adapt_wall_approach_converges(R, substep, wall_root):
     """Overdamped approach to the electrode from h0 = R to the deposition gap hmin = 1e-3 R
     (deposit freeze): the deposition time converges to t = [(h0 - h) + R ln(h0/h)] / v_inf
     (drag + Eq 19; inertia changes it by ~tau0 v_inf / (8 R) < 3e-6) at second order in
     xfrac (observed order between 1.7 and 2.5 over xfrac 0.1 -> 0.05 -> 0.025), and xfrac 0.05
-    reaches 1e-3 within 1000 steps. The frozen particle sits at gap hmin (1e-12 R) with v = 0."""
+    reaches 1e-3 within 1000 steps. The frozen particle sits at gap hmin (1e-12 R) with v = 0.
+    Both with the global adaptive step and with the lone particle's own sub-steps."""
     h0, hmin = R, 1e-3 * R
     t_ref = overdamped_wall_time(R, h0, hmin)
     errs, steps = [], []
     for xfrac in (0.1, 0.05, 0.025):
-        _, th, tdep, xfinal, n = wall_approach(wall_root, R, xfrac)
+        _, th, tdep, xfinal, n = wall_approach(wall_root, R, xfrac, substep)
         errs.append(abs(tdep / t_ref - 1.0))
         steps.append(n)
         assert abs((xfinal - R) - hmin) <= 1e-12 * R, (xfinal - R, hmin)

@@ -63,11 +63,12 @@ struct LoneResult {
 };
 
 // Step bound of one gap: up to the interaction cut-off in one go (the forces do not change
-// before it), then xfrac of the gap per step, never less than xfrac hmin.
+// before it, and the resistance jumps there: the step ends just inside it), then xfrac of the
+// gap per step, never less than xfrac hmin.
 inline double gap_step_bound(double xfrac, double gap, double cutoff, double hmin, double closing)
 {
   if (!(closing > 0.0)) return HUGE_VAL;
-  if (gap > cutoff) return (gap - cutoff + xfrac * cutoff) / closing;
+  if (gap > (1.0 + xfrac) * cutoff) return (gap - cutoff) * (1.0 + 1e-9) / closing;
   return xfrac * std::max(gap, hmin) / closing;
 }
 
