@@ -564,7 +564,7 @@ fix int all epd/integrate deposit freeze hmin 4e-10 log deposition.int.log
 thermo_style custom step time dt f_int
 thermo_modify format float %.17g
 thermo 10
-dump d all custom 2 dump.epd id type radius x y z vx vy vz f_int
+dump d all custom 1 dump.epd id type radius x y z vx vy vz f_int
 dump_modify d time yes sort id format float %.17g
 dump d2 all custom 10 dump.notime id type radius x y z vx vy vz f_int
 dump_modify d2 sort id format float %.17g

@@ -127,8 +127,8 @@ class StepSolver {
 
 inline void StepSolver::resize(KVec &k) const
 {
-  k.v.assign(3 * (size_t) nall_, 0.0);
-  k.l.assign(contacts_->size(), 0.0);
+  k.v.resize(3 * (size_t) nall_);
+  k.l.resize(contacts_->size());
 }
 
 inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) const
@@ -145,7 +145,8 @@ inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) co
 inline void StepSolver::apply(SolverHost &host, KVec &in, KVec &out)
 {
   host.forward(in.v.data(), 3);
-  for (int i = 0; i < nall_; i++) out.v[3 * i] = out.v[3 * i + 1] = out.v[3 * i + 2] = 0.0;
+  if (ghost_pairs_)    // ghosts collect the contact forces on their atoms for the reverse sum
+    std::fill(out.v.begin() + 3 * (size_t) nlocal_, out.v.end(), 0.0);
   for (int i : system_) (*steps_)[i].apply_inverse_gain(&in.v[3 * i], &out.v[3 * i]);
   for (const Coupling &c : *couplings_) {
     const double *p = &in.v[3 * c.j];
@@ -190,33 +191,25 @@ inline void StepSolver::minres(SolverHost &host)
   residual = (bnorm > 0.0) ? beta1 / bnorm : 0.0;
   if (!(beta1 > tol * bnorm) || beta1 == 0.0) return;
 
-  r2_.v = r.v;
-  r2_.l = r.l;
-  for (auto *k : {&w_, &w1_, &w2_}) {
-    std::fill(k->v.begin(), k->v.end(), 0.0);
-    std::fill(k->l.begin(), k->l.end(), 0.0);
-  }
+  // Only the entries of system atoms and active contacts are ever read: the vectors are
+  // updated there alone (O(system) per iteration, not O(atoms)).
+  auto update = [&](KVec &out, double a, const KVec &p, double b, const KVec &q) {
+    for (int i : system_)
+      for (int d = 0; d < 3; d++) out.v[3 * i + d] = a * p.v[3 * i + d] + b * q.v[3 * i + d];
+    for (int k : active_) out.l[k] = a * p.l[k] + b * q.l[k];
+  };
+  update(r2_, 1.0, r, 0.0, r);
+  for (KVec *k : {&w_, &w1_, &w2_}) update(*k, 0.0, r, 0.0, r);
   double oldb = 0.0, beta = beta1, dbar = 0.0, epsln = 0.0, phibar = beta1;
   double cs = -1.0, sn = 0.0;
-  auto each = [&](auto &&op) {
-    for (int i : system_)
-      for (int d = 0; d < 3; d++) op(3 * i + d, true);
-    for (int k : active_) op(k, false);
-  };
   for (int itn = 1; itn <= maxiter; itn++) {
-    const double s = 1.0 / beta;
-    each([&](int m, bool isv) { (isv ? vk_.v : vk_.l)[m] = s * (isv ? y_.v : y_.l)[m]; });
+    update(vk_, 1.0 / beta, y_, 0.0, y_);
     apply(host, vk_, y_);
-    if (itn >= 2) {
-      const double f = beta / oldb;
-      each([&](int m, bool isv) { (isv ? y_.v : y_.l)[m] -= f * (isv ? r1_.v : r1_.l)[m]; });
-    }
+    if (itn >= 2) update(y_, 1.0, y_, -beta / oldb, r1_);
     const double alfa = dot(host, vk_, y_);
-    const double f2 = alfa / beta;
-    each([&](int m, bool isv) { (isv ? y_.v : y_.l)[m] -= f2 * (isv ? r2_.v : r2_.l)[m]; });
-    std::swap(r1_, r2_);
-    r2_.v = y_.v;
-    r2_.l = y_.l;
+    update(y_, 1.0, y_, -alfa / beta, r2_);
+    std::swap(r1_, r2_);    // r1 = r2, r2 = y
+    std::swap(r2_, y_);
     precondition(r2_, y_);
     oldb = beta;
     beta = std::sqrt(std::max(dot(host, r2_, y_), 0.0));
@@ -232,15 +225,18 @@ inline void StepSolver::minres(SolverHost &host)
     const double phi = cs * phibar;
     phibar = sn * phibar;
     const double denom = 1.0 / gamma;
-    std::swap(w1_, w2_);
+    std::swap(w1_, w2_);    // w1 = w2, w2 = w
     std::swap(w2_, w_);
-    each([&](int m, bool isv) {
-      double &wm = (isv ? w_.v : w_.l)[m];
-      wm = ((isv ? vk_.v : vk_.l)[m] - oldeps * (isv ? w1_.v : w1_.l)[m] -
-            delta * (isv ? w2_.v : w2_.l)[m]) *
-          denom;
-      (isv ? x_.v : x_.l)[m] += phi * wm;
-    });
+    for (int i : system_)
+      for (int d = 0; d < 3; d++) {
+        const int m = 3 * i + d;
+        w_.v[m] = (vk_.v[m] - oldeps * w1_.v[m] - delta * w2_.v[m]) * denom;
+        x_.v[m] += phi * w_.v[m];
+      }
+    for (int k : active_) {
+      w_.l[k] = (vk_.l[k] - oldeps * w1_.l[k] - delta * w2_.l[k]) * denom;
+      x_.l[k] += phi * w_.l[k];
+    }
     iterations++;
     residual = (bnorm > 0.0) ? std::fabs(phibar) / bnorm : 0.0;
     if (residual <= tol || beta == 0.0) break;
