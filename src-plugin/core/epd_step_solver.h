@@ -26,7 +26,6 @@
 #include "epd_integrator.h"
 
 #include <cmath>
-#include <cstdio>
 #include <vector>
 
 namespace epd {
@@ -74,7 +73,6 @@ class StepSolver {
   double tol = 1e-13;    // MINRES: relative residual in the preconditioner's norm
   int maxiter = 2000;
   int max_sweeps = 40;    // active-set sweeps
-  int debug = 0;
 
   // diagnostics of the last call
   int iterations = 0;          // MINRES iterations, summed over the sweeps
@@ -425,11 +423,6 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
       }
     }
     host.sum(&changes, 1);
-    if (debug) {
-      double vmax = 0; int imax = -1;
-      for (int i = 0; i < nlocal; i++) if (is_free[i]) { double s2 = vel_[3*i]*vel_[3*i]+vel_[3*i+1]*vel_[3*i+1]+vel_[3*i+2]*vel_[3*i+2]; if (s2 > vmax) { vmax = s2; imax = i; } }
-      fprintf(stderr, "  sweep %d nsys %g nact %g iters %d resid %g vmax %g at %d changes %g\n", sweeps, nsystem, nactive, iterations, residual, std::sqrt(vmax), imax, changes);
-    }
     if (changes == 0.0) break;
   }
   if (sweeps > max_sweeps) sweeps = max_sweeps;

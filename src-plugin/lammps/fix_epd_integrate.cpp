@@ -50,17 +50,19 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     inertia(true), temperature(0.0), seed(0), log_fp(nullptr), cg_tol(1e-14), cg_maxiter(500),
     field(nullptr), lubricate(nullptr), vdw(nullptr), list(nullptr), deposit_time(nullptr),
     touched(nullptr), previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr),
-    fext(nullptr), fheld(nullptr), fstiff(nullptr), vterm(nullptr), vnew(nullptr), disp(nullptr), half(nullptr),
+    fext(nullptr), fheld(nullptr), fstiff(nullptr), vterm(nullptr), vbound(nullptr), vnew(nullptr), disp(nullptr), half(nullptr),
     xmid(nullptr), resistance_varies(false), host(this), comm_mode(COMM_STATUS), comm_width(3),
     comm_vec(nullptr), comm_flat(nullptr), last_cg_iterations(0),
     last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0),
-    max_move(0.0), max_move_user(0.0), last_clamped(0), substep(true), substeps_last(0)
+    max_move(0.0), max_move_user(0.0), last_clamped(0)
 {
+  substep = true;
+  substeps_last = 0;
   time_integrate = 1;
   scalar_flag = 1;
   extscalar = 0;
   vector_flag = 1;
-  size_vector = 10;
+  size_vector = 11;
   extvector = 0;
   global_freq = 1;
   peratom_flag = 1;
@@ -220,7 +222,7 @@ void FixEPDIntegrate::destroy_scratch()
 {
   memory->destroy(status);
   memory->destroy(resistance);
-  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vnew, &disp, &half, &xmid}) memory->destroy(*vec);
+  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &disp, &half, &xmid}) memory->destroy(*vec);
 }
 
 void FixEPDIntegrate::grow_scratch()
@@ -230,7 +232,7 @@ void FixEPDIntegrate::grow_scratch()
   destroy_scratch();
   memory->create(status, nmax_scratch, "epd/integrate:status");
   memory->create(resistance, nmax_scratch, 6, "epd/integrate:resistance");
-  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vnew, &disp, &half, &xmid})
+  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &disp, &half, &xmid})
     memory->create(*vec, nmax_scratch, 3, "epd/integrate:scratch");
 }
 
@@ -566,8 +568,52 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
   };
 
   // Terminal velocities (of the forces with held adhesion cancelled) anticipate a change of
-  // speed.
+  // speed. A capture under way ends within the step (the contact catches it): what follows is
+  // the motion of the captured pair, so the capturing attraction is left out of them too.
   forward_vec3(vterm);
+  capture_closing.assign(near.size(), 0.0);
+  double **fcap = half;    // scratch: the capturing attraction on each atom
+  for (int i = 0; i < nlocal; i++) fcap[i][0] = fcap[i][1] = fcap[i][2] = 0.0;
+  bool any_capture = false;
+  for (size_t k = 0; k < near.size(); k++) {
+    const NearPair &p = near[k];
+    if (p.touching || lone[p.i]) continue;
+    const epd::PairGeometry g = epd::pair_geometry(x[p.i], x[p.j], radius[p.i], radius[p.j]);
+    if (g.r == 0.0) continue;
+    double now = 0.0, terminal = 0.0;
+    for (int d = 0; d < 3; d++) {
+      now += (v[p.i][d] - v[p.j][d]) * g.n[d];
+      terminal += (vterm[p.i][d] - vterm[p.j][d]) * g.n[d];
+    }
+    const double closing = std::max({0.0, -now, -terminal});
+    if (!capturing(p.i, p.j, g.gap, closing)) continue;
+    capture_closing[k] = closing;
+    const double pull =
+        vdw->evaluator(atom->type[p.i], atom->type[p.j]).attraction(radius[p.i], radius[p.j], g.gap);
+    for (int d = 0; d < 3; d++) fcap[p.i][d] -= pull * g.n[d];
+    any_capture = true;
+  }
+  // The velocities the bounds follow: the present ones, but for an atom in a capture the
+  // terminal velocity it will have once caught.
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) vbound[i][d] = v[i][d];
+  int any_local = any_capture ? 1 : 0, any_global = 0;
+  MPI_Allreduce(&any_local, &any_global, 1, MPI_INT, MPI_MAX, world);
+  if (any_global) {
+    for (int i = 0; i < nlocal; i++) {
+      if (!is_free(status[i]) || (fcap[i][0] == 0.0 && fcap[i][1] == 0.0 && fcap[i][2] == 0.0))
+        continue;
+      double dv[3];
+      steps[i].terminal(fcap[i], dv);
+      for (int d = 0; d < 3; d++) {
+        vterm[i][d] -= dv[d];
+        vbound[i][d] = vterm[i][d];
+      }
+    }
+    forward_vec3(vterm);
+  }
+  forward_vec3(vbound);
+  v = vbound;    // from here on the bounds follow vbound
 
   const double skin = neighbor->skin;
   for (int i = 0; i < nlocal; i++) {
@@ -616,9 +662,17 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
     }
   }
 
-  for (const NearPair &p : near) {
+  for (size_t k = 0; k < near.size(); k++) {
+    const NearPair &p = near[k];
     const int i = p.i, j = p.j;
     if (lone[i]) continue;
+    if (capture_closing[k] > 0.0) {
+      // A capture accelerates to contact: the step need only not outrun its present closing
+      // rate; the contact constraint catches the pair at hmin within the step.
+      const double gap = epd::pair_geometry(x[i], x[j], radius[i], radius[j]).gap;
+      consider((gap - deposit_gap) / capture_closing[k], tag[i], LIMIT_PAIR);
+      continue;
+    }
     const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
     const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
     const double gap = epd::surface_gap(r, radius[i], radius[j]);
@@ -638,12 +692,6 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
       continue;
     }
     const double closing = std::max({0.0, -now, -terminal});
-    if (capturing(i, j, gap, closing)) {
-      // A capture accelerates to contact: the step need only not outrun its present closing
-      // rate; the contact constraint catches the pair at hmin within the step.
-      consider((gap - deposit_gap) / closing, tag[i], LIMIT_PAIR);
-      continue;
-    }
     consider(epd::gap_step_bound(xfrac, gap, range_factor * std::max(radius[i], radius[j]),
                                  deposit_gap, closing),
              tag[i], LIMIT_PAIR);
@@ -821,8 +869,10 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     if (!is_free(status[i]) || lone[i]) continue;    // lone atoms: events found in sub-steps
     double *dxi = disp[i];
     double first = 2.0, what = 0.0;
-    const bool by_contact = deposit_mode == DEPOSIT_CONTACT || constrained[i];
-    const double reach = by_contact ? reach_held : deposit_gap;
+    // With deposit freeze a held atom deposits where its contact with the electrode or the
+    // deposit holds it (at hmin): those contacts are checked below, after this loop.
+    if (deposit_mode == DEPOSIT_FREEZE && constrained[i]) continue;
+    const double reach = deposit_mode == DEPOSIT_CONTACT ? reach_held : deposit_gap;
     auto locate = [&](double g0, double g1, double partner) {
       if (g1 > reach) return;
       const double s = (g0 > reach && g0 > g1) ? std::min(1.0, (g0 - deposit_gap) / (g0 - g1)) : 0.0;
@@ -855,10 +905,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
       deposit_time[i] = t_start + first * dt;
       touched[i] = what;
       if (deposit_mode == DEPOSIT_FREEZE) {
-        // Frozen at the located position; a held atom, stopped at hmin by its contact with
-        // the electrode or the deposit, where its cluster stops.
-        for (int d = 0; d < 3; d++) {
-          if (!constrained[i]) dxi[d] *= first;
+        for (int d = 0; d < 3; d++) {    // frozen at the located position
+          dxi[d] *= first;
           v[i][d] = 0.0;
         }
       }
@@ -866,6 +914,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
                                    x[i][1] + dxi[1], x[i][2] + dxi[2], what});
     }
   }
+  if (deposit_mode == DEPOSIT_FREEZE) held_deposits(dt, t_start, events);
 
   // Positions after every event is found (the partners' gaps are those of the step's start).
   for (int i = 0; i < nlocal; i++) {
@@ -880,6 +929,40 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     }
   }
   record_events(events);
+}
+
+// With deposit freeze, held atoms that the step's contacts stopped at the electrode or at a
+// deposited atom (active if_held contacts) deposit there, at the end of the step (or at its
+// start if they touched already); the first such contact of an atom names what it touched.
+void FixEPDIntegrate::held_deposits(double dt, double t_start, std::vector<double> &events)
+{
+  double **x = atom->x;
+  for (const epd::Contact &c : contacts) {
+    const int i = c.i;
+    if (!c.if_held || !c.active || deposit_time[i] >= 0.0) continue;
+    double gap0;
+    if (c.kind == epd::ContactKind::Wall) {
+      const int dim = c.n[0] != 0.0 ? 0 : (c.n[1] != 0.0 ? 1 : 2);
+      const int side = c.n[dim] > 0.0 ? 1 : -1;
+      gap0 = epd::wall_gap(x[i][dim], wall_coord(dim, side), side, atom->radius[i]);
+      touched[i] = -1.0 - (2 * dim + (side > 0 ? 0 : 1));
+    } else {
+      gap0 = epd::pair_geometry(x[i], x[c.j], atom->radius[i], atom->radius[c.j]).gap;
+      touched[i] = (double) atom->tag[c.j];
+    }
+    deposit_time[i] = t_start + (gap0 > 1.5 * deposit_gap ? dt : 0.0);
+    for (int d = 0; d < 3; d++) atom->v[i][d] = 0.0;
+    events.insert(events.end(), {deposit_time[i], (double) atom->tag[i], atom->radius[i],
+                                 x[i][0] + disp[i][0], x[i][1] + disp[i][1], x[i][2] + disp[i][2],
+                                 touched[i]});
+  }
+}
+
+double FixEPDIntegrate::wall_coord(int dim, int side) const
+{
+  for (const FixEPDField::Wall &w : field->wall_list())
+    if (w.dim == dim && w.side == side) return w.coord;
+  return 0.0;
 }
 
 // Lone atoms over the step, each with sub-steps of its own: new velocity, displacement and,
@@ -954,25 +1037,10 @@ void FixEPDIntegrate::advance_free(double dt)
     }
   }
   solver.tol = cg_tol;
-  solver.debug = getenv("EPD_DEBUG") && update->ntimestep >= atol(getenv("EPD_DEBUG"));
   solver.advance(host, nlocal, nlocal + atom->nghost, dt, steps, free_flag.data(), atom->v, fext,
                  couplings, contacts, vnew, disp, constrained);
   last_cg_iterations = solver.iterations;
   last_cg_residual = solver.residual;
-  if (getenv("EPD_DEBUG") && update->ntimestep >= atol(getenv("EPD_DEBUG"))) {
-    for (const epd::Contact &c : contacts)
-      if (c.active || c.touching) {
-        for (int a : {c.i, c.j}) if (a >= 0 && a < atom->nlocal)
-          utils::logmesg(lmp, "   atom {} fext {} {} {} A {} {} {} {} {} {} x {} {} {}\n", atom->tag[a], fext[a][0], fext[a][1], fext[a][2],
-             resistance[a][0], resistance[a][1], resistance[a][2], resistance[a][3], resistance[a][4], resistance[a][5], atom->x[a][0], atom->x[a][1], atom->x[a][2]);
-      }
-    for (const epd::Contact &c : contacts)
-      if (c.active || c.touching)
-        utils::logmesg(lmp, "   net on i {} {} {} n {} {} {}\n", fext[c.i][0] + c.adhesion * c.n[0], fext[c.i][1] + c.adhesion * c.n[1], fext[c.i][2] + c.adhesion * c.n[2], c.n[0], c.n[1], c.n[2]),
-        utils::logmesg(lmp, "step {} dt {} contact {}-{} kind {} touch {} act {} closing {} lambda {} adh {} vi {} {} {} dxi {} {} {}\n",
-                       update->ntimestep, dt, atom->tag[c.i], c.j >= 0 ? atom->tag[c.j] : -1, (int) c.kind, c.touching, c.active,
-                       c.closing, c.lambda, c.adhesion, vnew[c.i][0], vnew[c.i][1], vnew[c.i][2], disp[c.i][0], disp[c.i][1], disp[c.i][2]);
-  }
 }
 
 void FixEPDIntegrate::end_of_step()
@@ -1061,6 +1129,26 @@ double FixEPDIntegrate::compute_scalar()
   return global;
 }
 
+// Deposited atoms of the group at rest: slower than 1e-3 of their field-driven speed (Eq 3/4)
+// (with deposit freeze, every deposited atom).
+double FixEPDIntegrate::count_resting()
+{
+  const epd::FieldParameters &fp = field->field_parameters();
+  const double e = sqrt(fp.efield[0] * fp.efield[0] + fp.efield[1] * fp.efield[1] +
+                        fp.efield[2] * fp.efield[2]);
+  double **v = atom->v;
+  double local = 0.0, global = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(atom->mask[i] & groupbit) || deposit_time[i] < 0.0) continue;
+    const double drift = fabs(epd::mobility(atom->radius[i], fp.rel_permittivity, fp.zeta,
+                                            fp.viscosity, fp.kappa)) * e;
+    const double speed2 = v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2];
+    if (speed2 <= 1e-6 * drift * drift) local += 1.0;
+  }
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, world);
+  return global;
+}
+
 double FixEPDIntegrate::compute_vector(int n)
 {
   switch (n) {
@@ -1082,15 +1170,17 @@ double FixEPDIntegrate::compute_vector(int n)
       return solver.nactive;
     case 8:
       return (double) solver.sweeps;
-    default:
+    case 9:
       return (double) substeps_last;
+    default:
+      return count_resting();
   }
 }
 
 double FixEPDIntegrate::memory_usage()
 {
   double bytes = (double) atom->nmax * NPERATOM * sizeof(double);
-  bytes += (double) nmax_scratch * (1 + 6 + 3 * 8) * sizeof(double);
+  bytes += (double) nmax_scratch * (1 + 6 + 3 * 9) * sizeof(double);
   bytes += (double) steps.capacity() * sizeof(epd::ExponentialStep);
   bytes += (double) couplings.capacity() * sizeof(epd::Coupling);
   bytes += (double) contacts.capacity() * sizeof(epd::Contact);

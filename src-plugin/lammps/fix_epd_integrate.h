@@ -90,6 +90,7 @@ class FixEPDIntegrate : public Fix {
   double **fheld;         // explicit force with the adhesion of touching contacts cancelled
   double **fstiff;        // explicit force whose stiffness the step resolves (no van der Waals)
   double **vterm;         // terminal velocity A^-1 force, for the step control
+  double **vbound;        // velocity the step control follows (captures as if caught)
   double **vnew, **disp, **half, **xmid;    // the step's new v, displacement, midpoint
   bool resistance_varies;    // walls or pair lubrication: resistances depend on position
   std::vector<epd::ExponentialStep> steps;
@@ -108,6 +109,7 @@ class FixEPDIntegrate : public Fix {
     bool touching;    // a contact held at the start of the step (gap <= 1.5 hmin)
   };
   std::vector<NearPair> near;
+  std::vector<double> capture_closing;    // per near pair: closing speed of a capture, or 0
   std::vector<epd::Coupling> couplings;    // lubrication between two free atoms
   std::vector<epd::Contact> contacts;      // contact constraints (held and candidates)
   epd::StepSolver solver;
@@ -147,6 +149,8 @@ class FixEPDIntegrate : public Fix {
   void find_held();
   void find_lone();
   void advance_lone(double dt, double t_start, std::vector<double> &events);
+  void held_deposits(double dt, double t_start, std::vector<double> &events);
+  double wall_coord(int dim, int side) const;
   void assemble(double **x, bool midpoint);
   void add_contacts(double **x, bool midpoint);
   void advance_free(double dt);
@@ -156,6 +160,7 @@ class FixEPDIntegrate : public Fix {
   void forward_vec3(double **vec);
   bool contact_partner(int i, int j) const;
   bool capturing(int i, int j, double gap, double closing) const;
+  double count_resting();
 };
 
 }    // namespace LAMMPS_NS
