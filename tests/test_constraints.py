@@ -92,6 +92,16 @@ def stokes_centre(frame, R):
 # A straight chain: the attraction between members that do not touch acts along the line of
 # centres and is held by the contacts (a bent chain folds under it, as it should: see
 # test_bent_chain_folds_about_its_stokes_centre).
+def assert_stokes_centre_fixed(res, frames, R):
+    """Internal forces only: the Stokes-weighted centre of every frame stays where it started,
+    to the round-off speed times the run time. Returns the round-off speed."""
+    vr = round_off_speed(R)
+    c0 = stokes_centre(frames[0], R)
+    for fr in frames:
+        assert np.linalg.norm(stokes_centre(fr, R) - c0) <= vr * res.thermo()["Time"][-1]
+    return vr
+
+
 CASES = {
     "doublet": ([2e-6, 7e-6], 0.0),
     "chain": ([1e-6, 3e-6, 2e-6, 5e-6], 0.0),
@@ -151,11 +161,7 @@ def test_bent_chain_folds_about_its_stokes_centre(tmp_path):
     X = chain(R, 35.0)
     res, frames = run_cluster(tmp_path, R, X, zeta=0.0, nsteps=1500, every=50,
                               extra_int="inertia no", adapt="adapt 0.05 1e-12 10.0")
-    th = res.thermo()
-    vr = round_off_speed(R)
-    c0 = stokes_centre(frames[0], R)
-    for fr in frames:
-        assert np.linalg.norm(stokes_centre(fr, R) - c0) <= vr * th["Time"][-1]
+    vr = assert_stokes_centre_fixed(res, frames, R)
     last = frames[-1]
     P = positions(last)
     i, j = np.triu_indices(len(R), 1)
@@ -174,11 +180,7 @@ def test_capture_conserves_stokes_centre(tmp_path):
     X = chain(R, 0.0, gap=0.02 * R[0])
     res, frames = run_cluster(tmp_path, R, X, zeta=0.0, nsteps=400, every=20,
                               extra_int="inertia no")
-    th = res.thermo()
-    vr = round_off_speed(R)
-    c0 = stokes_centre(frames[0], R)
-    for fr in frames:
-        assert np.linalg.norm(stokes_centre(fr, R) - c0) <= vr * th["Time"][-1]
+    vr = assert_stokes_centre_fixed(res, frames, R)
     last = frames[-1]
     assert pair_gaps(last, R)[0] == pytest.approx(HMIN, rel=1e-9)
     assert np.max(np.abs(velocities(last))) <= vr

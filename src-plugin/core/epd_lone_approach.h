@@ -49,7 +49,7 @@ struct LoneSettings {
   PairLubrication lubrication;
   double hmin = kDefaultGapFloor;    // deposition gap
   double xfrac = 0.1;
-  double min_substep = 0.0;          // floor of a sub-step (s), dtmin of the fix
+  double min_substep = 0.0;    // floor of a sub-step (s), dtmin of the fix
   long max_substeps = 10000000;
 };
 
@@ -79,8 +79,7 @@ class LoneApproach {
   // the partners, which is re-evaluated) among fixed partners and electrodes.
   LoneResult integrate(const double x0[3], const double v0[3], double radius, double mass,
                        const double f_const[3], const std::vector<FixedPartner> &partners,
-                       const std::vector<Electrode> &walls, const LoneSettings &s,
-                       double dt) const
+                       const std::vector<Electrode> &walls, const LoneSettings &s, double dt) const
   {
     LoneResult out;
     double x[3] = {x0[0], x0[1], x0[2]}, v[3] = {v0[0], v0[1], v0[2]};
@@ -137,20 +136,18 @@ class LoneApproach {
     f[0] = f[1] = f[2] = 0.0;
     for (const FixedPartner &p : partners) {
       if (!p.attracts) continue;
-      const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
-      const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-      const double gap = surface_gap(r, radius, p.radius);
-      if (r == 0.0 || !p.vdw.acts(radius, p.radius, gap)) continue;
-      const double fr = p.vdw.force_over_r(radius, p.radius, gap, r);
-      for (int k = 0; k < 3; k++) f[k] += fr * del[k];
+      const PairGeometry g = pair_geometry(x, p.x, radius, p.radius);
+      if (g.r == 0.0 || !p.vdw.acts(radius, p.radius, g.gap)) continue;
+      const double fr = p.vdw.force_over_r(radius, p.radius, g.gap, g.r);
+      for (int k = 0; k < 3; k++) f[k] += fr * g.del[k];
     }
   }
 
  private:
   static void system_at(const double x[3], double radius, const double f_const[3],
                         const std::vector<FixedPartner> &partners,
-                        const std::vector<Electrode> &walls, const LoneSettings &s,
-                        double a[3][3], double g[3])
+                        const std::vector<Electrode> &walls, const LoneSettings &s, double a[3][3],
+                        double g[3])
   {
     const double gamma = stokes_resistance(s.viscosity, radius);
     for (int i = 0; i < 3; i++)
@@ -164,13 +161,11 @@ class LoneApproach {
     }
     for (const FixedPartner &p : partners) {
       if (!p.lubricated) continue;
-      const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
-      const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-      const double gap = surface_gap(r, radius, p.radius);
-      if (r == 0.0 || !s.lubrication.acts(radius, p.radius, gap)) continue;
-      const double beta = s.lubrication.resistance(radius, p.radius, gap);
+      const PairGeometry g = pair_geometry(x, p.x, radius, p.radius);
+      if (g.r == 0.0 || !s.lubrication.acts(radius, p.radius, g.gap)) continue;
+      const double beta = s.lubrication.resistance(radius, p.radius, g.gap);
       for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) a[i][j] += beta * del[i] * del[j] / (r * r);
+        for (int j = 0; j < 3; j++) a[i][j] += beta * g.n[i] * g.n[j];
     }
   }
 
@@ -182,8 +177,8 @@ class LoneApproach {
     for (const Electrode &w : walls) {
       const double gap = wall_gap(x[w.dim], w.coord, w.side, radius);
       const double closing = std::max({0.0, -w.side * v[w.dim], -w.side * vterm[w.dim]});
-      limit = std::min(limit, gap_step_bound(s.xfrac, gap, s.wall.cutoff_factor * radius, s.hmin,
-                                             closing));
+      limit = std::min(
+          limit, gap_step_bound(s.xfrac, gap, s.wall.cutoff_factor * radius, s.hmin, closing));
     }
     for (const FixedPartner &p : partners) {
       const double del[3] = {x[0] - p.x[0], x[1] - p.x[1], x[2] - p.x[2]};
@@ -196,8 +191,8 @@ class LoneApproach {
         term += vterm[k] * del[k] / r;
       }
       const double cutoff = s.lubrication.cutoff_factor * std::max(radius, p.radius);
-      limit = std::min(limit, gap_step_bound(s.xfrac, gap, cutoff, s.hmin,
-                                             std::max({0.0, -now, -term})));
+      limit = std::min(limit,
+                       gap_step_bound(s.xfrac, gap, cutoff, s.hmin, std::max({0.0, -now, -term})));
     }
     return limit;
   }
@@ -226,8 +221,8 @@ class LoneApproach {
         r0 += del * del;
         r1 += (del + d[k]) * (del + d[k]);
       }
-      consider(surface_gap(std::sqrt(r0), radius, p.radius), surface_gap(std::sqrt(r1), radius, p.radius),
-               p.tag);
+      consider(surface_gap(std::sqrt(r0), radius, p.radius),
+               surface_gap(std::sqrt(r1), radius, p.radius), p.tag);
     }
   }
 };

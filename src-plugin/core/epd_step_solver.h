@@ -8,13 +8,13 @@
 
    with W_i = (I - E_i) A_i^-1 the gain of the exponential step (epd_integrator.h), beta the
    lubrication resistance, J_c v = n . (v_i - v_j) the normal velocity of contact c and lambda_c
-   its net normal force, and target_c = closing_c / dt + n . v_partner. This is the KKT system of a velocity-level (Moreau-Jean, theta = 1)
-   contact problem: contacts are constraints on the gap, not stiff springs. Contacts are
-   unilateral with adhesion: an active contact may pull with at most its adhesion (the van der
-   Waals attraction that the explicit forces already apply along -n, which is cancelled while
-   the contact holds, so that the solve never sees the 1e7-times-larger internal force pair),
-   and an inactive one becomes active when the step would close its gap below hmin. The active
-   set is found by a primal-dual loop around one preconditioned MINRES solve per sweep.
+   its net normal force, and target_c = closing_c / dt + n . v_partner. This is the KKT system of a
+   velocity-level (Moreau-Jean, theta = 1) contact problem: contacts are constraints on the gap, not
+   stiff springs. Contacts are unilateral with adhesion: an active contact may pull with at most its
+   adhesion (the van der Waals attraction that the explicit forces already apply along -n, which is
+   cancelled while the contact holds, so that the solve never sees the 1e7-times-larger internal
+   force pair), and an inactive one becomes active when the step would close its gap below hmin. The
+   active set is found by a primal-dual loop around one preconditioned MINRES solve per sweep.
 
    Internal forces of a held cluster then cancel exactly: its members move with the constrained
    velocity (a doublet of any radii in a uniform field moves at v_inf, with no field it stays at
@@ -59,11 +59,11 @@ struct Contact {
   ContactKind kind = ContactKind::Pair;
   double n[3] = {0.0, 0.0, 0.0};     // constraint direction: unit normal from the partner to i
   double na[3] = {0.0, 0.0, 0.0};    // direction of the adhesion force's cancellation on i
-  double closing = 0.0;    // normal displacement n.(dx_i - dx_j) that brings the gap to hmin (m)
-  double partner_vn = 0.0;  // Fixed: normal velocity n.v_j of the partner (m/s)
-  double adhesion = 0.0;    // attraction (N) already in the explicit forces along -n
-  bool touching = false;    // held at the start of the step: starts active
-  bool if_held = false;     // becomes active only for an atom held by another contact
+  double closing = 0.0;       // normal displacement n.(dx_i - dx_j) that brings the gap to hmin (m)
+  double partner_vn = 0.0;    // Fixed: normal velocity n.v_j of the partner (m/s)
+  double adhesion = 0.0;      // attraction (N) already in the explicit forces along -n
+  bool touching = false;      // held at the start of the step: starts active
+  bool if_held = false;       // becomes active only for an atom held by another contact
   bool active = false;
   double lambda = 0.0;    // net normal force on i along n (N), >= -adhesion while active
 };
@@ -75,11 +75,11 @@ class StepSolver {
   int max_sweeps = 40;    // active-set sweeps
 
   // diagnostics of the last call
-  int iterations = 0;          // MINRES iterations, summed over the sweeps
-  int sweeps = 0;              // active-set sweeps
-  double residual = 0.0;       // relative residual of the last solve
-  double nactive = 0.0;        // active contacts (global)
-  double nsystem = 0.0;        // atoms in the coupled system (global)
+  int iterations = 0;       // MINRES iterations, summed over the sweeps
+  int sweeps = 0;           // active-set sweeps
+  double residual = 0.0;    // relative residual of the last solve
+  double nactive = 0.0;     // active contacts (global)
+  double nsystem = 0.0;     // atoms in the coupled system (global)
 
   // New velocities and displacements over dt of the local free atoms (is_free[i]), from their
   // start velocities v0 and explicit forces fext; steps[i] prepared for dt (set_step). Atoms
@@ -87,8 +87,8 @@ class StepSolver {
   // exponential step under their explicit force plus the lubrication of their neighbours.
   // constrained[i] (local) is set to 1 for atoms with an active contact.
   void advance(SolverHost &host, int nlocal, int nall, double dt,
-               const std::vector<ExponentialStep> &steps, const unsigned char *is_free,
-               double **v0, double **fext, const std::vector<Coupling> &couplings,
+               const std::vector<ExponentialStep> &steps, const unsigned char *is_free, double **v0,
+               double **fext, const std::vector<Coupling> &couplings,
                std::vector<Contact> &contacts, double **vout, double **dxout,
                std::vector<unsigned char> &constrained);
 
@@ -99,13 +99,13 @@ class StepSolver {
   std::vector<Contact> *contacts_ = nullptr;
   bool ghost_pairs_ = false;    // some active pair contact has a ghost partner (reverse sums)
 
-  std::vector<int> system_;          // local atoms in the coupled system
-  std::vector<int> active_;          // indices of active contacts
-  std::vector<double> gain_;         // per atom (local + ghost): W as xx yy zz xy xz yz
-  std::vector<double> precond_;      // per active contact: 1 / (J W J^T)
-  std::vector<double> member_;       // per atom: in the system (ghost-summed)
-  std::vector<double> geff_;         // explicit force with held adhesion cancelled
-  std::vector<double> vel_, disp_;   // per atom (local + ghost), 3 each
+  std::vector<int> system_;           // local atoms in the coupled system
+  std::vector<int> active_;           // indices of active contacts
+  std::vector<double> gain_;          // per atom (local + ghost): W as xx yy zz xy xz yz
+  std::vector<double> precond_;       // per active contact: 1 / (J W J^T)
+  std::vector<double> member_;        // per atom: in the system (ghost-summed)
+  std::vector<double> geff_;          // explicit force with held adhesion cancelled
+  std::vector<double> vel_, disp_;    // per atom (local + ghost), 3 each
 
   // Krylov vectors: velocity part (3 per atom, local + ghost) and contact part.
   struct KVec {
@@ -132,8 +132,9 @@ inline void StepSolver::resize(KVec &k) const
 inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) const
 {
   double s = 0.0;
-  for (int i : system_) s += a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] +
-                             a.v[3 * i + 2] * b.v[3 * i + 2];
+  for (int i : system_)
+    s +=
+        a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] + a.v[3 * i + 2] * b.v[3 * i + 2];
   for (int c : active_) s += a.l[c] * b.l[c];
   host.sum(&s, 1);
   return s;
@@ -299,8 +300,8 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   auto jwj = [&](int atom, const double n[3]) {
     const double *g = &gain_[6 * atom];
     return n[0] * (g[0] * n[0] + g[3] * n[1] + g[4] * n[2]) +
-        n[1] * (g[3] * n[0] + g[1] * n[1] + g[5] * n[2]) +
-        n[2] * (g[4] * n[0] + g[5] * n[1] + g[2] * n[2]);
+           n[1] * (g[3] * n[0] + g[1] * n[1] + g[5] * n[2]) +
+           n[2] * (g[4] * n[0] + g[5] * n[1] + g[2] * n[2]);
   };
 
   member_.assign(nall, 0.0);

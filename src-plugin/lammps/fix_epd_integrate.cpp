@@ -50,11 +50,11 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     inertia(true), temperature(0.0), seed(0), log_fp(nullptr), cg_tol(1e-14), cg_maxiter(500),
     field(nullptr), lubricate(nullptr), vdw(nullptr), list(nullptr), deposit_time(nullptr),
     touched(nullptr), previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr),
-    fext(nullptr), fheld(nullptr), fstiff(nullptr), vterm(nullptr), vbound(nullptr), vnew(nullptr), disp(nullptr), half(nullptr),
-    xmid(nullptr), resistance_varies(false), host(this), comm_mode(COMM_STATUS), comm_width(3),
-    comm_vec(nullptr), comm_flat(nullptr), last_cg_iterations(0),
-    last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0), limit_kind(0),
-    max_move(0.0), max_move_user(0.0), last_clamped(0)
+    fext(nullptr), fheld(nullptr), fstiff(nullptr), vterm(nullptr), vbound(nullptr), vnew(nullptr),
+    disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false), host(this),
+    comm_mode(COMM_STATUS), comm_width(3), comm_vec(nullptr), comm_flat(nullptr),
+    last_cg_iterations(0), last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0),
+    limit_kind(0), max_move(0.0), max_move_user(0.0), last_clamped(0)
 {
   substep = true;
   substeps_last = 0;
@@ -222,7 +222,8 @@ void FixEPDIntegrate::destroy_scratch()
 {
   memory->destroy(status);
   memory->destroy(resistance);
-  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &disp, &half, &xmid}) memory->destroy(*vec);
+  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &disp, &half, &xmid})
+    memory->destroy(*vec);
 }
 
 void FixEPDIntegrate::grow_scratch()
@@ -382,8 +383,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
       for (int k = 0; k < 2; k++) {
         double **pos = (k == 0) ? x : x0;
         const double sign = (k == 0) ? 1.0 : -1.0;
-        const double del[3] = {pos[i][0] - pos[j][0], pos[i][1] - pos[j][1],
-                               pos[i][2] - pos[j][2]};
+        const double del[3] = {pos[i][0] - pos[j][0], pos[i][1] - pos[j][1], pos[i][2] - pos[j][2]};
         const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
         const double gap = epd::surface_gap(r, radius[i], radius[j]);
         if (r == 0.0 || !pair.acts(radius[i], radius[j], gap)) continue;
@@ -507,9 +507,8 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
       c.na[d] = del[d] / r;
     }
     // A pair that starts closer than hmin (overlapping) is kept from closing, not pushed apart.
-    const double gap0 =
-        epd::surface_gap(sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]),
-                         radius[i], radius[j]);
+    const double gap0 = epd::surface_gap(
+        sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]), radius[i], radius[j]);
     const double hold = radius[i] + radius[j] + std::min(gap0, deposit_gap);
     c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
     if (!pair) c.partner_vn = c.n[0] * v[j][0] + c.n[1] * v[j][1] + c.n[2] * v[j][2];
@@ -588,8 +587,8 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
     const double closing = std::max({0.0, -now, -terminal});
     if (!capturing(p.i, p.j, g.gap, closing)) continue;
     capture_closing[k] = closing;
-    const double pull =
-        vdw->evaluator(atom->type[p.i], atom->type[p.j]).attraction(radius[p.i], radius[p.j], g.gap);
+    const double pull = vdw->evaluator(atom->type[p.i], atom->type[p.j])
+                            .attraction(radius[p.i], radius[p.j], g.gap);
     for (int d = 0; d < 3; d++) fcap[p.i][d] -= pull * g.n[d];
     any_capture = true;
   }
@@ -618,10 +617,9 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
   const double skin = neighbor->skin;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
-    const double speed =
-        std::max(sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
-                 sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] +
-                      vterm[i][2] * vterm[i][2]));
+    const double speed = std::max(
+        sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
+        sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] + vterm[i][2] * vterm[i][2]));
     if (skin > 0.0) consider(epd::step_bound(0.5, skin, speed), tag[i], LIMIT_SKIN);
     if (lone[i]) continue;    // its approach takes sub-steps of its own
     for (const FixEPDField::Wall &w : field->wall_list()) {
@@ -686,7 +684,8 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
     if (p.touching) {
       // A held pair keeps its gap; its line of centres turns by at most xfrac of a radius.
       double slide2 = 0.0;
-      for (int d = 0; d < 3; d++) slide2 += (rel[d] - now * del[d] / r) * (rel[d] - now * del[d] / r);
+      for (int d = 0; d < 3; d++)
+        slide2 += (rel[d] - now * del[d] / r) * (rel[d] - now * del[d] / r);
       consider(epd::step_bound(xfrac, std::min(radius[i], radius[j]), sqrt(slide2)), tag[i],
                LIMIT_SLIDE);
       continue;
@@ -712,11 +711,13 @@ bool FixEPDIntegrate::capturing(int i, int j, double gap, double closing) const
   const epd::PairVanDerWaals law = vdw->evaluator(type[i], type[j]);
   if (!law.acts(radius[i], radius[j], gap)) return false;
   const double mu = field->field_parameters().viscosity;
-  const double gi = epd::stokes_resistance(mu, radius[i]), gj = epd::stokes_resistance(mu, radius[j]);
+  const double gi = epd::stokes_resistance(mu, radius[i]),
+               gj = epd::stokes_resistance(mu, radius[j]);
   double resistance = gi * gj / (gi + gj);
   if (lubricate && lubricate->acts_on_types(type[i], type[j])) {
     const epd::PairLubrication lub = lubricate->lubrication();
-    if (lub.acts(radius[i], radius[j], gap)) resistance += lub.resistance(radius[i], radius[j], gap);
+    if (lub.acts(radius[i], radius[j], gap))
+      resistance += lub.resistance(radius[i], radius[j], gap);
   }
   return law.attraction(radius[i], radius[j], gap) / resistance >= 0.5 * closing;
 }
@@ -875,7 +876,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     const double reach = deposit_mode == DEPOSIT_CONTACT ? reach_held : deposit_gap;
     auto locate = [&](double g0, double g1, double partner) {
       if (g1 > reach) return;
-      const double s = (g0 > reach && g0 > g1) ? std::min(1.0, (g0 - deposit_gap) / (g0 - g1)) : 0.0;
+      const double s = (g0 > reach && g0 > g1) ? std::min(1.0, (g0 - deposit_gap) / (g0 - g1))
+                                               : 0.0;
       if (s < first) {
         first = s;
         what = partner;
@@ -897,8 +899,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
           r1 += del1 * del1;
         }
         locate(epd::surface_gap(sqrt(r0), radius[i], radius[j]),
-               epd::surface_gap(sqrt(r1), radius[i], radius[j]),
-               (double) tag[j]);
+               epd::surface_gap(sqrt(r1), radius[i], radius[j]), (double) tag[j]);
       }
     }
     if (first <= 1.0) {
@@ -952,9 +953,9 @@ void FixEPDIntegrate::held_deposits(double dt, double t_start, std::vector<doubl
     }
     deposit_time[i] = t_start + (gap0 > 1.5 * deposit_gap ? dt : 0.0);
     for (int d = 0; d < 3; d++) atom->v[i][d] = 0.0;
-    events.insert(events.end(), {deposit_time[i], (double) atom->tag[i], atom->radius[i],
-                                 x[i][0] + disp[i][0], x[i][1] + disp[i][1], x[i][2] + disp[i][2],
-                                 touched[i]});
+    events.insert(events.end(),
+                  {deposit_time[i], (double) atom->tag[i], atom->radius[i], x[i][0] + disp[i][0],
+                   x[i][1] + disp[i][1], x[i][2] + disp[i][2], touched[i]});
   }
 }
 
@@ -1007,8 +1008,8 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
     epd::LoneApproach::attraction(x[i], radius[i], partners, fvdw);
     for (int d = 0; d < 3; d++) fconst[d] = atom->f[i][d] - fvdw[d];
     const double mass = steps[i].mass;
-    const epd::LoneResult res =
-        approach.integrate(x[i], atom->v[i], radius[i], mass, fconst, partners, walls, settings, dt);
+    const epd::LoneResult res = approach.integrate(x[i], atom->v[i], radius[i], mass, fconst,
+                                                   partners, walls, settings, dt);
     count += res.substeps;
     for (int d = 0; d < 3; d++) {
       vnew[i][d] = res.v[d];
@@ -1017,9 +1018,9 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
     if (res.deposited && deposit_time[i] < 0.0) {
       deposit_time[i] = t_start + res.event_time;
       touched[i] = (double) res.touched;
-      events.insert(events.end(), {deposit_time[i], (double) atom->tag[i], radius[i],
-                                   x[i][0] + disp[i][0], x[i][1] + disp[i][1],
-                                   x[i][2] + disp[i][2], touched[i]});
+      events.insert(events.end(),
+                    {deposit_time[i], (double) atom->tag[i], radius[i], x[i][0] + disp[i][0],
+                     x[i][1] + disp[i][1], x[i][2] + disp[i][2], touched[i]});
     }
   }
   MPI_Allreduce(&count, &substeps_last, 1, MPI_LMP_BIGINT, MPI_SUM, world);
@@ -1082,7 +1083,6 @@ void FixEPDIntegrate::Host::sum(double *values, int count)
   MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_DOUBLE, MPI_SUM, fix->world);
 }
 
-
 /* ----------------------------------------------------------------------------------------------
    deposition log: events gathered on rank 0, sorted by time then id, written and flushed
 ------------------------------------------------------------------------------------------------- */
@@ -1134,14 +1134,15 @@ double FixEPDIntegrate::compute_scalar()
 double FixEPDIntegrate::count_resting()
 {
   const epd::FieldParameters &fp = field->field_parameters();
-  const double e = sqrt(fp.efield[0] * fp.efield[0] + fp.efield[1] * fp.efield[1] +
-                        fp.efield[2] * fp.efield[2]);
+  const double e =
+      sqrt(fp.efield[0] * fp.efield[0] + fp.efield[1] * fp.efield[1] + fp.efield[2] * fp.efield[2]);
   double **v = atom->v;
   double local = 0.0, global = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(atom->mask[i] & groupbit) || deposit_time[i] < 0.0) continue;
-    const double drift = fabs(epd::mobility(atom->radius[i], fp.rel_permittivity, fp.zeta,
-                                            fp.viscosity, fp.kappa)) * e;
+    const double drift =
+        fabs(epd::mobility(atom->radius[i], fp.rel_permittivity, fp.zeta, fp.viscosity, fp.kappa)) *
+        e;
     const double speed2 = v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2];
     if (speed2 <= 1e-6 * drift * drift) local += 1.0;
   }

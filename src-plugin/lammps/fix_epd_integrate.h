@@ -109,7 +109,7 @@ class FixEPDIntegrate : public Fix {
     bool touching;    // a contact held at the start of the step (gap <= 1.5 hmin)
   };
   std::vector<NearPair> near;
-  std::vector<double> capture_closing;    // per near pair: closing speed of a capture, or 0
+  std::vector<double> capture_closing;     // per near pair: closing speed of a capture, or 0
   std::vector<epd::Coupling> couplings;    // lubrication between two free atoms
   std::vector<epd::Contact> contacts;      // contact constraints (held and candidates)
   epd::StepSolver solver;

@@ -1095,7 +1095,7 @@ def make_deck(plan: dict, command: str) -> str:
     w("fix             done all halt 1 v_ndep >= $(count(all)) error continue")
     w("")
     w("# ---------------------------------------------------------------- output")
-    w("# f_integ = number deposited, f_integ[1] = next dt, [2] CG iterations, [4] lubricated "
+    w("# f_integ = number deposited, f_integ[1] = next dt, [2] MINRES iterations, [4] lubricated "
       "free pairs;")
     w(f"# f_epd[13] = particles within the electrode cut-off.  Deposition log: one line per "
       f"event, touched = atom id or -{face_code} ({face}).")

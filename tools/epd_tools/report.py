@@ -456,13 +456,16 @@ def case3(out: Path, quick: bool, log) -> list[Row]:
 # --- case 4: the paper's EPD scene -------------------------------------------------------------
 def case4(out: Path, quick: bool, log) -> list[Row]:
     rows: list[Row] = []
-    default = 0.1 if quick else 0.05
-    ladder = [default] if quick else [0.1, default, 0.02]
+    default = 0.05 if quick else 0.01         # the deck's default is 0.01
+    ladder = [default] if quick else [0.05, 0.02, default]
     ref_p = default / 10.0
     walltime = 15 if quick else 120           # per run (LAMMPS timer timeout), s
     variants = [("4 paper scene", {})]
     if not quick:
-        variants.append(("4 paper scene, A_H = 0 (diagnostic)", {"AH": 0.0}))
+        variants += [("4 paper scene, seed 2", {"seed": 2}),
+                     ("4 paper scene, seed 7", {"seed": 7}),
+                     ("4 paper scene, deposit contact", {"deposit": "contact"}),
+                     ("4 paper scene, A_H = 0 (diagnostic)", {"AH": 0.0})]
     for case, extra in variants:
         # explicit: dt resolving tau0*hmin/(2R) of the smallest particle (as inputs/in.demo)
         dt_exp = 0.5 * tau0(1e-6) * HMIN / 1e-6
@@ -477,7 +480,7 @@ def case4(out: Path, quick: bool, log) -> list[Row]:
                 # the reference takes ~10x the steps of the default: give it the time
                 cap = 35.0 if quick else 480.0
                 limit = max(walltime, min(cap, 15.0 * results[default][0].wall_s))
-            tag = ("AH0_" if extra else "") + f"xfrac_{p:g}"
+            tag = "".join(f"{k}{v}_" for k, v in extra.items()) + f"xfrac_{p:g}"
             res = run_lmp("in.paper_epd", out / "work" / "case4" / tag,
                           dict(extra, xfrac=p, walltime=f"{limit:.0f}", nthermo=100,
                                deplog="deposition.log", dumpfile="dump.paper_epd"),
@@ -501,7 +504,8 @@ def case4(out: Path, quick: bool, log) -> list[Row]:
             if p not in results:
                 continue
             res, dep = results[p]
-            row = Row(case, 4, "adapt", "xfrac", p, series="adapt" + (" A_H=0" if extra else ""),
+            label = " ".join(f"{k}={v}" for k, v in extra.items())
+            row = Row(case, 4, "adapt", "xfrac", p, series="adapt" + (f" {label}" if extra else ""),
                       wall_s=res.wall_s)
             if not res.ok:
                 row.status, row.note = res.failure()
@@ -562,7 +566,7 @@ def scene_natoms(res: LmpRun) -> int:
 
 
 def scene_status(res: LmpRun, dep: dict) -> str:
-    """Deposited count, wall time, and where the time went (dt trace, CG iterations)."""
+    """Deposited count, wall time, and where the time went (dt trace, solver iterations)."""
     n = scene_natoms(res)
     th = res.thermo()
     text = f"{len(dep)}/{n} deposited, wall {res.wall_s:.1f} s"
@@ -575,10 +579,11 @@ def scene_status(res: LmpRun, dep: dict) -> str:
             cg = th["f_integ[2]"][tail]
             text += (f"; NOT FINISHED (wall-time limit): over the last 10% of thermo rows "
                      f"dt (f_integ[1]) median {np.median(dts):.2g} s, min {np.min(dts):.2g} s, "
-                     f"CG iterations (f_integ[2]) median {np.median(cg):.0f}, "
+                     f"MINRES iterations (f_integ[2]) median {np.median(cg):.0f}, "
                      f"lubricated free pairs (f_integ[4]) {th['f_integ[4]'][-1]:.0f}")
             if "f_integ[6]" in th:
-                kinds = {1: "radius", 2: "electrode gap", 3: "pair gap", 4: "stiffness"}
+                kinds = {1: "neighbour skin", 2: "electrode gap", 3: "pair gap or capture",
+                         4: "stiffness", 5: "held pair turning"}
                 kind = th["f_integ[6]"][tail].astype(int)
                 who = th["f_integ[5]"][tail].astype(int)
                 k_mode = int(np.bincount(kind).argmax())
