@@ -58,6 +58,7 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
 {
   substep = true;
   substeps_last = 0;
+  catch_captures = true;
   time_integrate = 1;
   scalar_flag = 1;
   extscalar = 0;
@@ -138,6 +139,16 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     } else if (strcmp(key, "substep") == 0) {
       if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: substep expects yes or no", cmd);
       substep = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
+      iarg += 2;
+    } else if (strcmp(key, "capture") == 0) {
+      if (iarg + 1 >= narg)
+        error->all(FLERR, "Illegal {} command: capture expects catch or resolve", cmd);
+      if (strcmp(arg[iarg + 1], "catch") == 0)
+        catch_captures = true;
+      else if (strcmp(arg[iarg + 1], "resolve") == 0)
+        catch_captures = false;
+      else
+        error->all(FLERR, "{} capture must be catch or resolve, got {}", STYLE, arg[iarg + 1]);
       iarg += 2;
     } else if (strcmp(key, "cg_tol") == 0) {
       cg_tol = positive(key, iarg + 1);
@@ -704,7 +715,8 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
 // Such an approach accelerates (the attraction grows like 1/h^2, the lubrication like 1/h).
 bool FixEPDIntegrate::capturing(int i, int j, double gap, double closing) const
 {
-  if (!(closing > 0.0) || !vdw || gap <= deposit_gap || !contact_partner(i, j)) return false;
+  if (!catch_captures || !(closing > 0.0) || !vdw || gap <= deposit_gap || !contact_partner(i, j))
+    return false;
   const int *type = atom->type;
   if (!vdw->acts_on_types(type[i], type[j])) return false;
   const double *radius = atom->radius;

@@ -100,6 +100,7 @@ class FixEPDIntegrate : public Fix {
   std::vector<unsigned char> lone;            // per local atom: sub-stepped alone (see find_lone)
   std::vector<int> near_first, near_count;    // per local atom: its run of entries in `near`
   bool substep;                               // sub-steps of lone approaches (adapt, freeze)
+  bool catch_captures;                        // a capture ends within one step (see step_limit)
   bigint substeps_last;                       // sub-steps taken in the last step (global)
 
   // Pairs within reach of any interaction, found once per step at its start and reused by the
