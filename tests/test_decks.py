@@ -19,7 +19,7 @@ from lammps_runner import REPO, read_dump, run_lammps
 
 INPUTS = REPO / "inputs"
 DECKS = ["demo", "terminal_velocity", "speedup", "wall_approach", "headon", "paper_epd",
-         "polydisperse_10k"]
+         "polydisperse_10k", "dense_2k"]
 
 # the paper's parameters (section 3.1), the defaults of every deck
 MU, EPS_R, ZETA, EX = 1e-3, 78.0, -1e-3, 100.0
