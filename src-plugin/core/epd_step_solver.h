@@ -90,7 +90,7 @@ class StepSolver {
                const std::vector<ExponentialStep> &steps, const unsigned char *is_free, double **v0,
                double **fext, const std::vector<Coupling> &couplings,
                std::vector<Contact> &contacts, double **vout, double **dxout,
-               std::vector<unsigned char> &constrained);
+               std::vector<unsigned char> &constrained, double **guess = nullptr);
 
  private:
   int nlocal_ = 0, nall_ = 0;
@@ -99,8 +99,9 @@ class StepSolver {
   std::vector<Contact> *contacts_ = nullptr;
   bool ghost_pairs_ = false;    // some active pair contact has a ghost partner (reverse sums)
 
-  std::vector<int> system_;           // local atoms in the coupled system
-  std::vector<int> active_;           // indices of active contacts
+  std::vector<int> system_;                          // local atoms in the coupled system
+  std::vector<unsigned char> in_system_, solved_;    // per local atom: in it; solved once
+  std::vector<int> active_;                          // indices of active contacts
   std::vector<double> gain_;          // per atom (local + ghost): W as xx yy zz xy xz yz
   std::vector<double> precond_;       // per active contact: 1 / (J W J^T)
   std::vector<double> member_;        // per atom: in the system (ghost-summed)
@@ -271,7 +272,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
                                 const unsigned char *is_free, double **v0, double **fext,
                                 const std::vector<Coupling> &couplings,
                                 std::vector<Contact> &contacts, double **vout, double **dxout,
-                                std::vector<unsigned char> &constrained)
+                                std::vector<unsigned char> &constrained, double **guess)
 {
   nlocal_ = nlocal;
   nall_ = nall;
@@ -319,6 +320,8 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     precond_[k] = (s > 0.0) ? 1.0 / s : 0.0;
   }
   constrained.assign(nlocal, 0);
+  in_system_.assign(nlocal, 0);
+  solved_.assign(nlocal, 0);
 
   for (sweeps = 1; sweeps <= max_sweeps; sweeps++) {
     active_.clear();
@@ -347,15 +350,23 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
       for (int d = 0; d < 3; d++) geff_[3 * i + d] += fext[i][d];
     }
 
-    // First guess (exact for atoms outside the system): v = E v0 + W g; rhs W^-1 E v0 + g.
+    // First guess: v = E v0 + W g (exact for atoms outside the system); for system atoms the
+    // solution of the previous sweep, or the caller's guess (the predictor pass). The
+    // right-hand side W^-1 E v0 + g.
+    std::fill(in_system_.begin(), in_system_.end(), 0);
+    for (int i : system_) in_system_[i] = 1;
     for (int i = 0; i < nlocal; i++) {
       if (!is_free[i]) continue;
       double ev[3], wg[3], winv_ev[3];
       steps[i].apply_decay(v0[i], ev);
       steps[i].apply_gain(&geff_[3 * i], wg);
       steps[i].apply_inverse_gain(ev, winv_ev);
+      const bool warm = in_system_[i] && (solved_[i] || guess);
       for (int d = 0; d < 3; d++) {
-        x_.v[3 * i + d] = ev[d] + wg[d];
+        if (!warm)
+          x_.v[3 * i + d] = ev[d] + wg[d];
+        else if (!solved_[i])
+          x_.v[3 * i + d] = guess[i][d];
         b_.v[3 * i + d] = winv_ev[d] + geff_[3 * i + d];
       }
     }
@@ -368,6 +379,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     nsystem = nsys[0];
     nactive = nsys[1];
     if (nsystem > 0.0) minres(host);
+    for (int i : system_) solved_[i] = 1;
     for (int k : active_) contacts[k].lambda = x_.l[k];
 
     // Velocities, then displacements: dt v for constrained atoms, the exponential step under

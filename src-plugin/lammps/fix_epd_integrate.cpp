@@ -51,8 +51,8 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     field(nullptr), lubricate(nullptr), vdw(nullptr), list(nullptr), deposit_time(nullptr),
     touched(nullptr), previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr),
     fext(nullptr), fheld(nullptr), fstiff(nullptr), vterm(nullptr), vbound(nullptr), vnew(nullptr),
-    disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false), host(this),
-    comm_mode(COMM_STATUS), comm_width(3), comm_vec(nullptr), comm_flat(nullptr),
+    vpred(nullptr), disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false),
+    host(this), comm_mode(COMM_STATUS), comm_width(3), comm_vec(nullptr), comm_flat(nullptr),
     last_cg_iterations(0), last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0),
     limit_kind(0), max_move(0.0), max_move_user(0.0), last_clamped(0)
 {
@@ -233,7 +233,8 @@ void FixEPDIntegrate::destroy_scratch()
 {
   memory->destroy(status);
   memory->destroy(resistance);
-  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &disp, &half, &xmid})
+  for (double ***vec :
+       {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &vpred, &disp, &half, &xmid})
     memory->destroy(*vec);
 }
 
@@ -244,7 +245,8 @@ void FixEPDIntegrate::grow_scratch()
   destroy_scratch();
   memory->create(status, nmax_scratch, "epd/integrate:status");
   memory->create(resistance, nmax_scratch, 6, "epd/integrate:resistance");
-  for (double ***vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &disp, &half, &xmid})
+  for (double ***vec :
+       {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &vpred, &disp, &half, &xmid})
     memory->create(*vec, nmax_scratch, 3, "epd/integrate:scratch");
 }
 
@@ -821,7 +823,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
 
   // Pass 1 with the resistances at the start of the step; pass 2 with those at its midpoint,
   // which makes the position-dependent lubrication second order in the step.
-  advance_free(dt);
+  advance_free(dt, false);
   if (resistance_varies) {
     for (int i = 0; i < nlocal; i++) {
       const double scale = is_free(status[i]) ? 0.5 : (status[i] == PRESCRIBED ? 0.5 * dt : 0.0);
@@ -832,7 +834,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     for (int i = 0; i < nall; i++)
       for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
     assemble(xmid, true);
-    advance_free(dt);
+    advance_free(dt, true);
   }
 
   const double kT = force->boltz * temperature;
@@ -1039,9 +1041,13 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
 }
 
 // New velocities (vnew) and displacements (disp) of the free atoms for the assembled system.
-void FixEPDIntegrate::advance_free(double dt)
+void FixEPDIntegrate::advance_free(double dt, bool corrector)
 {
   const int nlocal = atom->nlocal;
+  // The corrector pass starts its solve from the predictor's velocities.
+  if (corrector)
+    for (int i = 0; i < nlocal; i++)
+      for (int d = 0; d < 3; d++) vpred[i][d] = vnew[i][d];
   for (int i = 0; i < nlocal; i++) {
     if (free_flag[i]) steps[i].set_step(dt);
     for (int d = 0; d < 3; d++) {
@@ -1051,7 +1057,7 @@ void FixEPDIntegrate::advance_free(double dt)
   }
   solver.tol = cg_tol;
   solver.advance(host, nlocal, nlocal + atom->nghost, dt, steps, free_flag.data(), atom->v, fext,
-                 couplings, contacts, vnew, disp, constrained);
+                 couplings, contacts, vnew, disp, constrained, corrector ? vpred : nullptr);
   last_cg_iterations = solver.iterations;
   last_cg_residual = solver.residual;
 }
@@ -1193,7 +1199,7 @@ double FixEPDIntegrate::compute_vector(int n)
 double FixEPDIntegrate::memory_usage()
 {
   double bytes = (double) atom->nmax * NPERATOM * sizeof(double);
-  bytes += (double) nmax_scratch * (1 + 6 + 3 * 9) * sizeof(double);
+  bytes += (double) nmax_scratch * (1 + 6 + 3 * 10) * sizeof(double);
   bytes += (double) steps.capacity() * sizeof(epd::ExponentialStep);
   bytes += (double) couplings.capacity() * sizeof(epd::Coupling);
   bytes += (double) contacts.capacity() * sizeof(epd::Contact);

@@ -84,15 +84,16 @@ class FixEPDIntegrate : public Fix {
 
   // per-atom scratch of the current step (local + ghost)
   int nmax_scratch;
-  double *status;         // Status (+ 4 if deposited), forward-communicated
-  double **resistance;    // self-resistance A: xx yy zz xy xz yz
-  double **fext;          // explicit force + coupling to prescribed/frozen neighbours
-  double **fheld;         // explicit force with the adhesion of touching contacts cancelled
-  double **fstiff;        // explicit force whose stiffness the step resolves (no van der Waals)
-  double **vterm;         // terminal velocity A^-1 force, for the step control
-  double **vbound;        // velocity the step control follows (captures as if caught)
-  double **vnew, **disp, **half, **xmid;    // the step's new v, displacement, midpoint
-  bool resistance_varies;    // walls or pair lubrication: resistances depend on position
+  double *status;            // Status (+ 4 if deposited), forward-communicated
+  double **resistance;       // self-resistance A: xx yy zz xy xz yz
+  double **fext;             // explicit force + coupling to prescribed/frozen neighbours
+  double **fheld;            // explicit force with the adhesion of touching contacts cancelled
+  double **fstiff;           // explicit force whose stiffness the step resolves (no van der Waals)
+  double **vterm;            // terminal velocity A^-1 force, for the step control
+  double **vbound;           // velocity the step control follows (captures as if caught)
+  double **vnew, **vpred;    // the step's new v; the predictor's (a guess)
+  double **disp, **half, **xmid;    // the step's displacement, midpoint
+  bool resistance_varies;           // walls or pair lubrication: resistances depend on position
   std::vector<epd::ExponentialStep> steps;
   std::vector<unsigned char> free_flag;       // per local atom: integrated here
   std::vector<unsigned char> constrained;     // per local atom: moved by a contact this step
@@ -154,7 +155,7 @@ class FixEPDIntegrate : public Fix {
   double wall_coord(int dim, int side) const;
   void assemble(double **x, bool midpoint);
   void add_contacts(double **x, bool midpoint);
-  void advance_free(double dt);
+  void advance_free(double dt, bool corrector);
   double step_limit(bool at_run_start);
   void choose_dt(bool at_run_start);
   int record_events(const std::vector<double> &events);    // returns the global count
