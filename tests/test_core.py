@@ -1,17 +1,21 @@
-"""The C++ physics core's unit tests (build/epd_core_tests), run from pytest."""
+"""The C++ core's unit tests, run from pytest: the physics (build/epd_core_tests) and the
+integrator's algorithm on a one-rank serial host (build/epd_algorithm_tests)."""
 
 import re
 import subprocess
 
+import pytest
+
 from lammps_runner import REPO
 
 
-def test_core_unit_tests_pass():
-    binary = REPO / "build" / "epd_core_tests"
-    assert binary.is_file(), "build/epd_core_tests missing: run tools/setup.sh"
+@pytest.mark.parametrize("name, at_least", [("epd_core_tests", 50), ("epd_algorithm_tests", 25)])
+def test_core_unit_tests_pass(name, at_least):
+    binary = REPO / "build" / name
+    assert binary.is_file(), f"build/{name} missing: run tools/setup.sh"
     proc = subprocess.run([str(binary)], capture_output=True, text=True, timeout=60)
     summary = re.search(r"^(\d+) passed, (\d+) failed$", proc.stdout, re.M)
     assert summary, proc.stdout[-2000:]
     failures = [line for line in proc.stdout.splitlines() if line.startswith("FAIL")]
     assert proc.returncode == 0 and int(summary.group(2)) == 0, "\n".join(failures)
-    assert int(summary.group(1)) >= 50
+    assert int(summary.group(1)) >= at_least

@@ -1,0 +1,249 @@
+// Unit tests of the host-independent integrator algorithm (epd_step_solver.h,
+// epd_lone_approach.h) on a one-rank serial host, against closed forms: the counterpart of
+// OpenMM's reference platform, checked without LAMMPS.
+// Prints one line per check and a closing "N passed, N failed" line; exit code 1 on failure.
+
+#include "epd_lone_approach.h"
+#include "epd_physics.h"
+#include "epd_step_solver.h"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace {
+
+int passed = 0, failed = 0;
+
+void check_close(const std::string &name, double got, double want, double tol, bool absolute)
+{
+  const double err = absolute ? std::fabs(got - want)
+                              : std::fabs(got - want) / std::max(std::fabs(want), 1e-300);
+  const bool ok = std::isfinite(got) && err <= tol;
+  (ok ? passed : failed)++;
+  std::printf("%s %s: got %.17g want %.17g %s err %.3g (tol %.1g)\n", ok ? "PASS" : "FAIL",
+              name.c_str(), got, want, absolute ? "abs" : "rel", err, tol);
+}
+
+void check_true(const std::string &name, bool cond)
+{
+  (cond ? passed : failed)++;
+  std::printf("%s %s\n", cond ? "PASS" : "FAIL", name.c_str());
+}
+
+// One rank, no ghost atoms: exchanges and sums are the identity.
+class SerialHost : public epd::SolverHost {
+ public:
+  void forward(double *, int) override {}
+  void reverse_sum(double *, int) override {}
+  void sum(double *, int) override {}
+};
+
+constexpr double mu = 1e-3, hmin = 4e-10;
+
+// A small scene of free atoms for the solver: overdamped (mass 0), Stokes resistance only.
+struct Scene {
+  int n;
+  std::vector<double> radius;
+  std::vector<std::vector<double>> v0, f, vout, dx;
+  std::vector<double *> pv0, pf, pvout, pdx;
+  std::vector<epd::ExponentialStep> steps;
+  std::vector<unsigned char> free_flag, constrained;
+  std::vector<epd::Coupling> couplings;
+  std::vector<epd::Contact> contacts;
+
+  explicit Scene(std::vector<double> r) : n((int) r.size()), radius(r)
+  {
+    v0.assign(n, std::vector<double>(3, 0.0));
+    f = vout = dx = v0;
+    for (int i = 0; i < n; i++) {
+      const double g = epd::stokes_resistance(mu, radius[i]);
+      const double a[3][3] = {{g, 0, 0}, {0, g, 0}, {0, 0, g}};
+      steps.emplace_back(a, 0.0);
+    }
+    free_flag.assign(n, 1);
+  }
+
+  void solve(double dt)
+  {
+    pv0.clear(), pf.clear(), pvout.clear(), pdx.clear();
+    for (int i = 0; i < n; i++) {
+      pv0.push_back(v0[i].data());
+      pf.push_back(f[i].data());
+      pvout.push_back(vout[i].data());
+      pdx.push_back(dx[i].data());
+      steps[i].set_step(dt);
+    }
+    SerialHost host;
+    epd::StepSolver solver;
+    solver.advance(host, n, n, dt, steps, free_flag.data(), pv0.data(), pf.data(), couplings,
+                   contacts, pvout.data(), pdx.data(), constrained);
+  }
+};
+
+epd::Contact pair_contact(int i, int j, double adhesion)
+{
+  epd::Contact c;
+  c.i = i;
+  c.j = j;
+  c.kind = epd::ContactKind::Pair;
+  c.n[1] = c.na[1] = 1.0;    // j below i along y
+  c.adhesion = adhesion;
+  c.touching = true;
+  return c;
+}
+
+void test_held_doublet()
+{
+  const double r1 = 2e-6, r2 = 7e-6, vinf = 6.9e-8, F = 3e-7;
+  // Field forces giving each the same terminal velocity (Eq 7) plus their mutual attraction
+  // along -n on 1 and +n on 2, held by the contact that cancels it.
+  Scene s({r1, r2});
+  const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
+  s.f[0] = {-g1 * vinf, -F, 0.0};
+  s.f[1] = {-g2 * vinf, +F, 0.0};
+  s.contacts.push_back(pair_contact(0, 1, F));
+  s.solve(1.0);
+  check_close("held doublet: v1 = v_inf", s.vout[0][0], -vinf, 1e-12, false);
+  check_close("held doublet: v2 = v_inf", s.vout[1][0], -vinf, 1e-12, false);
+  check_close("held doublet: no normal motion 1", s.vout[0][1], 0.0, 1e-20, true);
+  check_close("held doublet: no normal motion 2", s.vout[1][1], 0.0, 1e-20, true);
+  check_true("held doublet: both constrained", s.constrained[0] && s.constrained[1]);
+  check_close("held doublet: dx = dt v", s.dx[0][0], -vinf * 1.0, 1e-12, false);
+  check_close("held doublet: net contact force 0 (attraction cancelled)", s.contacts[0].lambda, 0.0,
+              1e-20, true);
+
+  // No field: at rest exactly.
+  Scene r({r1, r2});
+  r.f[0] = {0.0, -F, 0.0};
+  r.f[1] = {0.0, +F, 0.0};
+  r.contacts.push_back(pair_contact(0, 1, F));
+  r.solve(10.0);
+  const double vmax = std::max({std::fabs(r.vout[0][0]), std::fabs(r.vout[0][1]),
+                                std::fabs(r.vout[1][0]), std::fabs(r.vout[1][1])});
+  check_close("held doublet, no field: at rest", vmax, 0.0, 1e-22, true);
+
+  // A push along the normal is taken by the contact: equal velocities, the Stokes-weighted
+  // mean of the free velocities F_i / gamma_i.
+  Scene p({r1, r2});
+  p.f[0] = {0.0, -1e-14, 0.0};    // pushed into its partner
+  p.contacts.push_back(pair_contact(0, 1, 0.0));
+  p.solve(1.0);
+  check_close("pushed doublet: common velocity", p.vout[0][1], -1e-14 / (g1 + g2), 1e-12, false);
+  check_close("pushed doublet: partner follows", p.vout[1][1], -1e-14 / (g1 + g2), 1e-12, false);
+  check_close("pushed doublet: contact force", p.contacts[0].lambda, 1e-14 * g2 / (g1 + g2), 1e-12,
+              false);
+}
+
+void test_release_and_capture()
+{
+  const double r1 = 3e-6, r2 = 5e-6;
+  const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
+  // Pulled apart harder than the adhesion: the contact releases, both move freely.
+  Scene s({r1, r2});
+  s.f[0] = {0.0, +2e-12, 0.0};
+  s.contacts.push_back(pair_contact(0, 1, 1e-12));
+  s.solve(1.0);
+  check_true("released contact", !s.contacts[0].active);
+  check_close("released: v1 = F/gamma1", s.vout[0][1], 2e-12 / g1, 1e-12, false);
+  check_close("released: v2 = 0", s.vout[1][1], 0.0, 1e-30, true);
+
+  // A candidate closing faster than its gap allows becomes active and ends the step at hmin.
+  Scene c({r1, r2});
+  c.f[0] = {0.0, -1e-12, 0.0};
+  epd::Contact cand = pair_contact(0, 1, 0.0);
+  cand.touching = false;
+  cand.closing = -5e-9;    // gap 5 nm + hmin: may close by 5 nm this step
+  c.contacts.push_back(cand);
+  c.solve(1.0);
+  check_true("capture: contact activated", c.contacts[0].active);
+  check_close("capture: closes exactly to hmin", c.dx[0][1] - c.dx[1][1], -5e-9, 1e-10, false);
+  check_close("capture: momentum-like sum kept (Stokes)", g1 * c.vout[0][1] + g2 * c.vout[1][1],
+              -1e-12, 1e-12, false);
+}
+
+void test_wall_contact_and_coupling()
+{
+  const double r = 4e-6, F = 2e-14;
+  const double g = epd::stokes_resistance(mu, r);
+  // Pressed onto the electrode (lo face, normal +x) and pushed sideways: slides, no normal
+  // motion, the wall takes the normal force.
+  Scene s({r});
+  s.f[0] = {-F, 0.5 * F, 0.0};
+  epd::Contact w;
+  w.i = 0;
+  w.kind = epd::ContactKind::Wall;
+  w.n[0] = w.na[0] = 1.0;
+  w.touching = true;
+  s.contacts.push_back(w);
+  s.solve(1.0);
+  check_close("wall contact: no normal motion (1e-14 of F/gamma)", s.vout[0][0], 0.0, 1e-14 * F / g,
+              true);
+  check_close("wall contact: slides freely", s.vout[0][1], 0.5 * F / g, 1e-12, false);
+  check_close("wall contact: normal force", s.contacts[0].lambda, F, 1e-12, false);
+
+  // Lubrication coupling of two spheres along x (no contacts): the 2x2 closed form.
+  const double r1 = 2e-6, r2 = 6e-6, beta = 5e-6;
+  Scene c({r1, r2});
+  const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
+  for (int i = 0; i < 2; i++) {
+    const double a[3][3] = {{(i ? g2 : g1) + beta, 0, 0}, {0, i ? g2 : g1, 0}, {0, 0, i ? g2 : g1}};
+    c.steps[i] = epd::ExponentialStep(a, 0.0);
+  }
+  c.couplings.push_back({0, 1, beta, {1.0, 0.0, 0.0}});
+  c.couplings.push_back({1, 0, beta, {-1.0, 0.0, 0.0}});
+  c.f[0] = {1e-13, 0, 0};
+  c.f[1] = {-3e-13, 0, 0};
+  c.solve(1.0);
+  // (g1 + b) v1 - b v2 = F1, -b v1 + (g2 + b) v2 = F2
+  const double det = (g1 + beta) * (g2 + beta) - beta * beta;
+  const double v1 = ((g2 + beta) * 1e-13 + beta * -3e-13) / det;
+  const double v2 = (beta * 1e-13 + (g1 + beta) * -3e-13) / det;
+  check_close("lubrication coupling: v1", c.vout[0][0], v1, 1e-11, false);
+  check_close("lubrication coupling: v2", c.vout[1][0], v2, 1e-11, false);
+}
+
+void test_lone_approach()
+{
+  // Overdamped approach of R = 50 um from h0 = R to hmin = 1e-3 R under the field force
+  // (drag + Eq 19): t = [(h0 - h) + R ln(h0/h)] / v_inf.
+  const double R = 50e-6, vinf = 6.9e-8, h0 = R, hm = 1e-3 * R;
+  const double gamma = epd::stokes_resistance(mu, R);
+  epd::LoneSettings s;
+  s.viscosity = mu;
+  s.wall.viscosity = mu;
+  s.wall.gap_floor = hm;
+  s.lubrication.viscosity = mu;
+  s.hmin = hm;
+  const std::vector<epd::Electrode> walls = {{0, 1, 0.0, 0}};
+  const double t_ref = ((h0 - hm) + R * std::log(h0 / hm)) / vinf;
+  double prev_err = 0.0;
+  for (double xfrac : {0.02, 0.01}) {
+    s.xfrac = xfrac;
+    const double x0[3] = {R + h0, 0, 0}, v0[3] = {-vinf / 2, 0, 0};
+    const double f[3] = {-gamma * vinf, 0, 0};
+    const epd::LoneResult res =
+        epd::LoneApproach().integrate(x0, v0, R, 0.0, f, {}, walls, s, 2.0 * t_ref);
+    check_true("lone approach deposits (xfrac " + std::to_string(xfrac) + ")", res.deposited);
+    check_true("lone approach touched the electrode xlo", res.touched == -1);
+    check_close("lone approach: gap hmin at the event", R + h0 + res.dx[0] - R, hm, 1e-9, false);
+    const double err = std::fabs(res.event_time / t_ref - 1.0);
+    check_close("lone approach time vs closed form (xfrac " + std::to_string(xfrac) + ")",
+                res.event_time, t_ref, 2e-4, false);
+    if (prev_err > 0.0) check_true("lone approach: second order", prev_err / err > 3.0);
+    prev_err = err;
+  }
+}
+
+}    // namespace
+
+int main()
+{
+  test_held_doublet();
+  test_release_and_capture();
+  test_wall_contact_and_coupling();
+  test_lone_approach();
+  std::printf("%d passed, %d failed\n", passed, failed);
+  return failed == 0 ? 0 : 1;
+}
