@@ -6,7 +6,9 @@
   or the electrode (f_integ[11]), no overlap, and the deposit is denser than with freeze (the
   particles roll into the hollows);
 * in.dense_2k reduced to 216 spheres at 10 % solids (250 times the paper's concentration),
-  deposit freeze: full deposition, no overlap.
+  deposit freeze: full deposition, no overlap;
+* the paper scene's deposition times converge: xfrac 0.01 (the deck's default) within 1e-3 of
+  xfrac 0.001.
 """
 
 from __future__ import annotations
@@ -104,3 +106,18 @@ def test_dense_scene_freeze(workdir):
     a = 14.6e-6
     check_deposit(workdir, frame, P, "deposition.dense.log", (None, 6 * a, 6 * a))
     assert np.all(np.c_[frame["vx"], frame["vy"], frame["vz"]] == 0.0)
+
+
+def test_paper_scene_converges_in_xfrac(workdir):
+    """in.paper_epd at its default xfrac 0.01 against xfrac 0.001: every deposition time within
+    1e-3 relative (measured 5.5e-4, median 3e-5), every particle on the same partner."""
+    logs = {}
+    for xfrac in (0.01, 0.001):
+        wd = workdir / f"xfrac{xfrac:g}"
+        run("paper_epd", wd, xfrac=xfrac, ndump=0, nthermo=100000)
+        logs[xfrac] = read_deposition_log(wd / "deposition.log")
+    test, ref = logs[0.01], logs[0.001]
+    assert set(test) == set(ref) and len(ref) == 100
+    err = max(abs(test[k][0] / ref[k][0] - 1.0) for k in ref)
+    assert err <= 1e-3, err
+    assert all(test[k][6] == ref[k][6] for k in ref)
