@@ -28,7 +28,10 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 static const char *const STYLE = "Fix epd/integrate";
-// previous x (3), previous explicit f (3), set flag, last secant stiffness and resistance along it
+// Per-atom history of the stiffness estimate, one row of `previous` (restart and exchange
+// carry it): x and the explicit force at the end of the last step, whether they are set, and
+// the secant stiffness and the resistance along the force change that the last step used.
+enum PreviousSlot { PREV_X = 0, PREV_F = 3, PREV_SET = 6, PREV_STIFFNESS = 7, PREV_RESISTANCE = 8 };
 static constexpr int NPREV = 9;
 static constexpr int NPERATOM = 2 + NPREV;
 static constexpr double DEPOSITED = 4.0;    // added to the status of deposited atoms
@@ -649,26 +652,27 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
     // lubricated normal relaxes slowly). What a step used is kept, so that the first step of a
     // restarted or continued run is the same.
     double *prev = previous[i];
-    if (prev[6] > 0.0 && !at_run_start) {
+    if (prev[PREV_SET] > 0.0 && !at_run_start) {
       double dx2 = 0.0, df2 = 0.0, df[3];
       for (int d = 0; d < 3; d++) {
-        df[d] = fstiff[i][d] - prev[3 + d];
-        dx2 += (x[i][d] - prev[d]) * (x[i][d] - prev[d]);
+        df[d] = fstiff[i][d] - prev[PREV_F + d];
+        dx2 += (x[i][d] - prev[PREV_X + d]) * (x[i][d] - prev[PREV_X + d]);
         df2 += df[d] * df[d];
       }
-      prev[7] = prev[8] = 0.0;
+      prev[PREV_STIFFNESS] = prev[PREV_RESISTANCE] = 0.0;
       if (dx2 > 0.0 && df2 > 0.0) {
         const double *a = resistance[i];
         const double adf[3] = {a[0] * df[0] + a[3] * df[1] + a[4] * df[2],
                                a[3] * df[0] + a[1] * df[1] + a[5] * df[2],
                                a[4] * df[0] + a[5] * df[1] + a[2] * df[2]};
-        prev[7] = sqrt(df2 / dx2);
-        prev[8] = (df[0] * adf[0] + df[1] * adf[1] + df[2] * adf[2]) / df2;
+        prev[PREV_STIFFNESS] = sqrt(df2 / dx2);
+        prev[PREV_RESISTANCE] = (df[0] * adf[0] + df[1] * adf[1] + df[2] * adf[2]) / df2;
       }
     }
-    if (prev[7] > 0.0 && !held[i]) {    // a held atom's stiff forces are balanced
-      const double stiffness = prev[7];
-      const double relax = std::max(prev[8] / stiffness, sqrt(steps[i].mass / stiffness));
+    if (prev[PREV_STIFFNESS] > 0.0 && !held[i]) {    // a held atom's stiff forces are balanced
+      const double stiffness = prev[PREV_STIFFNESS];
+      const double relax =
+          std::max(prev[PREV_RESISTANCE] / stiffness, sqrt(steps[i].mass / stiffness));
       consider(xfrac * relax, tag[i], LIMIT_STIFFNESS);
     }
   }
@@ -1069,10 +1073,10 @@ void FixEPDIntegrate::end_of_step()
   double **x = atom->x;
   for (int i = 0; i < atom->nlocal; i++) {
     for (int d = 0; d < 3; d++) {
-      previous[i][d] = x[i][d];
-      previous[i][3 + d] = fstiff[i][d];
+      previous[i][PREV_X + d] = x[i][d];
+      previous[i][PREV_F + d] = fstiff[i][d];
     }
-    previous[i][6] = 1.0;
+    previous[i][PREV_SET] = 1.0;
   }
 }
 
