@@ -325,14 +325,18 @@ void FixEPDIntegrate::find_held()
 {
   const int nlocal = atom->nlocal;
   held.assign(nlocal, 0);
-  for (const NearPair &p : near)
-    if (p.touching) held[p.i] = 1;
+  on_deposit.assign(nlocal, 0);
+  for (const NearPair &p : near) {
+    if (!p.touching) continue;
+    held[p.i] = 1;
+    if (is_deposited(status[p.j])) on_deposit[p.i] = 1;
+  }
   if (deposit_mode != DEPOSIT_CONTACT) return;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const FixEPDField::Wall &w : field->wall_list())
       if (epd::wall_gap(atom->x[i][w.dim], w.coord, w.side, atom->radius[i]) <= 1.5 * deposit_gap)
-        held[i] = 1;
+        held[i] = on_deposit[i] = 1;
   }
 }
 
@@ -625,8 +629,13 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
         vbound[i][d] = vterm[i][d];
       }
     }
-    forward_vec3(vterm);
   }
+  // An atom resting on the deposit or the electrode (deposit contact) moves as its contacts let
+  // it: the terminal velocity of its own forces (the field pressing it on) says nothing.
+  for (int i = 0; i < nlocal; i++)
+    if (on_deposit[i] && fcap[i][0] == 0.0 && fcap[i][1] == 0.0 && fcap[i][2] == 0.0)
+      for (int d = 0; d < 3; d++) vterm[i][d] = v[i][d];
+  forward_vec3(vterm);
   forward_vec3(vbound);
   v = vbound;    // from here on the bounds follow vbound
 

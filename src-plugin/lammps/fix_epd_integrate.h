@@ -98,6 +98,7 @@ class FixEPDIntegrate : public Fix {
   std::vector<unsigned char> free_flag;       // per local atom: integrated here
   std::vector<unsigned char> constrained;     // per local atom: moved by a contact this step
   std::vector<unsigned char> held;            // per local atom: touching at the step's start
+  std::vector<unsigned char> on_deposit;      // ... touching the deposit or an electrode
   std::vector<unsigned char> lone;            // per local atom: sub-stepped alone (see find_lone)
   std::vector<int> near_first, near_count;    // per local atom: its run of entries in `near`
   bool substep;                               // sub-steps of lone approaches (adapt, freeze)
