@@ -285,10 +285,9 @@ void FixEPDIntegrate::find_near_pairs()
     const int *jlist = list->firstneigh[i];
     for (int jj = 0; jj < list->numneigh[i]; jj++) {
       const int j = jlist[jj] & NEIGHMASK;
-      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-      const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-      if (r == 0.0) continue;
-      const double gap = epd::surface_gap(r, radius[i], radius[j]);
+      const epd::PairGeometry g = epd::pair_geometry(x[i], x[j], radius[i], radius[j]);
+      if (g.r == 0.0) continue;
+      const double gap = g.gap;
       const double reach = gap - skin;
       bool within = reach <= range_factor * std::max(radius[i], radius[j]);
       if (lubricate && lubricate->acts_on_types(type[i], type[j]))
@@ -419,11 +418,9 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
   const epd::PairLubrication lub = lubricate ? lubricate->lubrication() : epd::PairLubrication();
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
-    const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-    const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-    if (r == 0.0) continue;
-    const double gap = epd::surface_gap(r, radius[i], radius[j]);
-    const double n[3] = {del[0] / r, del[1] / r, del[2] / r};
+    const epd::PairGeometry g = epd::pair_geometry(x[i], x[j], radius[i], radius[j]);
+    if (g.r == 0.0) continue;
+    const double *del = g.del, *n = g.n, r = g.r, gap = g.gap;
     // The adhesion that holds a touching pair is internal to it: cancelled while the contact
     // holds. The van der Waals force is taken at the midpoint and its capture resolved by the
     // gap bound, so it is left out of the stiffness estimate.
@@ -697,10 +694,9 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
       consider((gap - deposit_gap) / capture_closing[k], tag[i], LIMIT_PAIR);
       continue;
     }
-    const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-    const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-    const double gap = epd::surface_gap(r, radius[i], radius[j]);
-    if (r == 0.0) continue;
+    const epd::PairGeometry g = epd::pair_geometry(x[i], x[j], radius[i], radius[j]);
+    if (g.r == 0.0) continue;
+    const double *del = g.del, r = g.r, gap = g.gap;
     double now = 0.0, terminal = 0.0, rel[3];
     for (int d = 0; d < 3; d++) {
       rel[d] = v[i][d] - v[j][d];
