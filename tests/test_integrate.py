@@ -12,7 +12,7 @@ tests/epd_reference.py) or from the interface spec, never from the C++ sources:
   (drag + Eq 19, inertia negligible) takes t = [(h0 - h) + R ln(h0/h)] / v_inf, reached to
   1e-3 within 1000 steps and converging at second order in xfrac; vdW capture does not stall;
 * `deposit freeze|contact`, the per-atom / scalar outputs and the deposition log;
-* Brownian motion (`temperature T seed S`): D = kT/(6 pi mu R), <v^2> = 3kT/m_eff, counter-based
+* Brownian motion (`temperature T seed S`): D = kT/(6 pi mu R), <v^2> of the scheme, counter-based
   noise independent of the rank count;
 * newton on/off, 1 vs 2 ranks, restarts and a second `run` command reproduce per-atom results
   and the adaptive step sequence;
@@ -686,10 +686,14 @@ def brownian_run(workdir: Path, n_atoms, dt, nsteps, every, seed=12345, nprocs=1
 @pytest.mark.parametrize("regime", ["overdamped", "inertial"])
 def test_brownian_diffusion_and_equipartition(regime, tmp_path):
     """temperature 300 K, R = 0.5 um, rho_f 1000 (m_eff = m_p + m_a), many independent free
-    spheres. Exact Ornstein-Uhlenbeck statistics (tau = m_eff / (6 pi mu R) = tau0):
-    <v^2>(t) = 3kT/m_eff (1 - e^{-2t/tau}) from rest, and per component the variance of a
-    displacement over a stationary interval D' is 2D (D' - tau (1 - e^{-D'/tau})),
-    D = kT/(6 pi mu R). Both within 3 %:
+    spheres. The scheme holds the random force F_B (variance 2 kT gamma / dt per component)
+    constant over a step and solves m dv/dt = F_B - gamma v exactly (tau = m_eff / gamma =
+    tau0, a = dt / tau, e = exp(-a)): from rest, per component,
+    <v^2>_n = (2D/dt) tanh(a/2) (1 - e^(2n)), i.e. kT/m_eff (1 - e^{-2t/tau}) for a << 1 and the
+    step's mean velocity (variance 2D/dt) for a >> 1; the displacement over a stationary step
+    has the variance (2D/dt) ((dt - r)^2 + r^2 tanh(a/2)), r = tau (1 - e), and over long
+    intervals D' the continuum's 2D (D' - tau (1 - e^{-D'/tau})), D = kT/(6 pi mu R).
+    Both within 3 %:
     - overdamped: dt = 100 tau, 1000 spheres x 60 steps, every step is an independent sample;
     - inertial: dt = 0.05 tau, 2000 spheres x 1200 steps, sampled every 2 tau, displacements
       from t >= 6 tau (velocity variance then within 1e-5 of equilibrium).
@@ -703,14 +707,21 @@ def test_brownian_diffusion_and_equipartition(regime, tmp_path):
         n_atoms, s, nsteps, every, first = 1000, 100.0, 60, 1, 1
     else:
         n_atoms, s, nsteps, every, first = 2000, 0.05, 1200, 40, 3
-    t, X, V = brownian_run(tmp_path, n_atoms, s * tau, nsteps, every)
+    dt = s * tau
+    t, X, V = brownian_run(tmp_path, n_atoms, dt, nsteps, every)
     v2 = (V[1:] ** 2).sum(axis=2).mean(axis=1)
-    v2_pred = 3.0 * kT / m_eff(R) * -np.expm1(-2.0 * t[1:] / tau)
+    v2_pred = 3.0 * (2.0 * D / dt) * math.tanh(s / 2.0) * -np.expm1(-2.0 * t[1:] / tau)
     ratio_v2 = np.mean(v2 / v2_pred)
     assert abs(ratio_v2 - 1.0) <= 0.03, ratio_v2
+    if regime == "inertial":
+        assert abs(ratio_v2 * math.tanh(s / 2.0) / (s / 2.0) - 1.0) <= 0.03    # kT / m_eff
     dX = np.diff(X, axis=0)[first:]
-    interval = every * s * tau
-    var_pred = 2.0 * D * (interval - tau * -math.expm1(-interval / tau))
+    interval = every * dt
+    if every == 1:
+        r = tau * -math.expm1(-s)
+        var_pred = 2.0 * D / dt * ((dt - r) ** 2 + r * r * math.tanh(s / 2.0))
+    else:
+        var_pred = 2.0 * D * (interval - tau * -math.expm1(-interval / tau))
     ratio_D = np.mean(dX**2) / var_pred
     assert abs(ratio_D - 1.0) <= 0.03, ratio_D
     # no drift: the mean displacement is zero within 5 standard errors

@@ -162,37 +162,6 @@ struct ExponentialStep {
     for (int k = 0; k < 3; k++) xe[k] *= decay[k];
     from_eigen(xe, y);
   }
-
-  // Exact Ornstein-Uhlenbeck increments (velocity dv, position dx) of the thermal noise for
-  // temperature kT, from two standard normal 3-vectors (fluctuation-dissipation with A).
-  void thermal_kick(double kT, const double n1[3], const double n2[3], double dv[3],
-                    double dx[3]) const
-  {
-    double dve[3], dxe[3];
-    for (int k = 0; k < 3; k++) {
-      const double diff = kT / w[k];
-      if (mass == 0.0) {
-        // Overdamped (no inertia): Brownian displacement only, shown in v as a mean velocity.
-        dxe[k] = std::sqrt(2.0 * diff * dt) * n2[k];
-        dve[k] = dxe[k] / dt;
-        continue;
-      }
-      const double tau = mass / w[k];
-      const double a = dt / tau;
-      const double one_minus = onem[k];
-      const double var_v = kT / mass * (-std::expm1(-2.0 * a));
-      double var_x = diff * tau * (2.0 * a - 3.0 + 4.0 * decay[k] - decay[k] * decay[k]);
-      if (a < 1e-3) var_x = diff * tau * (2.0 / 3.0) * a * a * a * (1.0 - 0.75 * a);
-      const double cov = diff * one_minus * one_minus;
-      const double sv = std::sqrt(std::max(var_v, 0.0));
-      const double cx = (sv > 0.0) ? cov / sv : 0.0;
-      const double rest = std::sqrt(std::max(var_x - cx * cx, 0.0));
-      dve[k] = sv * n1[k];
-      dxe[k] = cx * n1[k] + rest * n2[k];
-    }
-    from_eigen(dve, dv);
-    from_eigen(dxe, dx);
-  }
 };
 
 // Counter-based normal deviates: the same (seed, particle, step, slot) always gives the same

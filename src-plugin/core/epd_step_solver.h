@@ -66,6 +66,11 @@ struct Contact {
   bool if_held = false;       // becomes active only for an atom held by another contact
   bool active = false;
   double lambda = 0.0;    // net normal force on i along n (N), >= -adhesion while active
+  // Restitution of the contact's impulse: 0 stops at hmin (Moreau-Jean); 1 reflects the overshoot
+  // (an elastic wall for Brownian particles without adhesion: stopping there would leave a
+  // spurious density at hmin, where the mobility is least and the noise cannot carry it off).
+  double restitution = 0.0;
+  double rebound = 0.0;    // after the active set: the fixed normal force (1 + e) lambda (N)
 };
 
 class StepSolver {
@@ -102,6 +107,7 @@ class StepSolver {
   std::vector<int> system_;                          // local atoms in the coupled system
   std::vector<unsigned char> in_system_, solved_;    // per local atom: in it; solved once
   std::vector<int> active_;                          // indices of active contacts
+  std::vector<int> rebounded_;                       // ... of contacts with a fixed rebound
   std::vector<double> gain_;          // per atom (local + ghost): W as xx yy zz xy xz yz
   std::vector<double> precond_;       // per active contact: 1 / (J W J^T)
   std::vector<double> member_;        // per atom: in the system (ghost-summed)
@@ -250,14 +256,15 @@ inline void StepSolver::gather_system(SolverHost &host, const unsigned char *is_
   std::fill(member_.begin(), member_.end(), 0.0);
   for (const Coupling &c : *couplings_) member_[c.i] = 1.0;
   ghost_pairs_ = false;
-  for (int k : active_) {
-    const Contact &c = (*contacts_)[k];
-    member_[c.i] = 1.0;
-    if (c.kind == ContactKind::Pair) {
-      member_[c.j] = 1.0;
-      if (c.j >= nlocal_) ghost_pairs_ = true;
+  for (const std::vector<int> *list : {&active_, &rebounded_})
+    for (int k : *list) {
+      const Contact &c = (*contacts_)[k];
+      member_[c.i] = 1.0;
+      if (c.kind == ContactKind::Pair) {
+        member_[c.j] = 1.0;
+        if (c.j >= nlocal_) ghost_pairs_ = true;
+      }
     }
-  }
   double flags[2] = {ghost_pairs_ ? 1.0 : 0.0, 0.0};
   host.sum(flags, 1);
   ghost_pairs_ = flags[0] > 0.0;
@@ -315,6 +322,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     Contact &c = contacts[k];
     c.active = c.touching;
     c.lambda = 0.0;
+    c.rebound = 0.0;
     double s = jwj(c.i, c.n);
     if (c.kind == ContactKind::Pair) s += jwj(c.j, c.n);
     precond_[k] = (s > 0.0) ? 1.0 / s : 0.0;
@@ -325,22 +333,29 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
 
   for (sweeps = 1; sweeps <= max_sweeps; sweeps++) {
     active_.clear();
-    for (size_t k = 0; k < contacts.size(); k++)
+    rebounded_.clear();
+    for (size_t k = 0; k < contacts.size(); k++) {
       if (contacts[k].active) active_.push_back((int) k);
+      if (contacts[k].rebound != 0.0) rebounded_.push_back((int) k);
+    }
     gather_system(host, is_free);
 
     // Explicit force with the adhesion of active contacts cancelled, and the constrained atoms.
     std::fill(geff_.begin(), geff_.end(), 0.0);
     std::fill(member_.begin(), member_.end(), 0.0);
-    for (int k : active_) {
-      const Contact &c = contacts[k];
-      for (int d = 0; d < 3; d++) geff_[3 * c.i + d] += c.adhesion * c.na[d];
-      member_[c.i] = 1.0;
-      if (c.kind == ContactKind::Pair) {
-        for (int d = 0; d < 3; d++) geff_[3 * c.j + d] -= c.adhesion * c.na[d];
-        member_[c.j] = 1.0;
+    // A rebounded contact's atoms stay in the system (they move by dt v, as when it held).
+    for (const std::vector<int> *list : {&active_, &rebounded_})
+      for (int k : *list) {
+        const Contact &c = contacts[k];
+        const double *dir = c.active ? c.na : c.n;
+        const double force = c.active ? c.adhesion : c.rebound;
+        for (int d = 0; d < 3; d++) geff_[3 * c.i + d] += force * dir[d];
+        member_[c.i] = 1.0;
+        if (c.kind == ContactKind::Pair) {
+          for (int d = 0; d < 3; d++) geff_[3 * c.j + d] -= force * dir[d];
+          member_[c.j] = 1.0;
+        }
       }
-    }
     if (ghost_pairs_) {
       host.reverse_sum(geff_.data(), 3);
       host.reverse_sum(member_.data(), 1);
@@ -422,7 +437,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
         }
         continue;
       }
-      if (c.if_held && !constrained[c.i]) continue;
+      if (c.rebound != 0.0 || (c.if_held && !constrained[c.i])) continue;
       const double *di = &disp_[3 * c.i];
       double closing = c.n[0] * di[0] + c.n[1] * di[1] + c.n[2] * di[2];
       if (c.kind == ContactKind::Pair) {
@@ -436,7 +451,18 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
       }
     }
     host.sum(&changes, 1);
-    if (changes == 0.0) break;
+    if (changes != 0.0) continue;
+    // The active set holds: elastic contacts that pushed now push (1 + e) times as hard, as a
+    // fixed force, and the step is solved again (other contacts may close in turn).
+    double rebounds = 0.0;
+    for (Contact &c : contacts) {
+      if (!c.active || !(c.restitution > 0.0) || !(c.lambda > 0.0)) continue;
+      c.rebound = (1.0 + c.restitution) * c.lambda;
+      c.active = false;
+      rebounds += 1.0;
+    }
+    host.sum(&rebounds, 1);
+    if (rebounds == 0.0) break;
   }
   if (sweeps > max_sweeps) sweeps = max_sweeps;
   for (int i = 0; i < nlocal; i++) {

@@ -54,10 +54,10 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     field(nullptr), lubricate(nullptr), vdw(nullptr), list(nullptr), deposit_time(nullptr),
     touched(nullptr), previous(nullptr), nmax_scratch(0), status(nullptr), resistance(nullptr),
     fext(nullptr), fheld(nullptr), fstiff(nullptr), vterm(nullptr), vbound(nullptr), vnew(nullptr),
-    vpred(nullptr), disp(nullptr), half(nullptr), xmid(nullptr), resistance_varies(false),
-    host(this), comm_mode(COMM_STATUS), comm_width(3), comm_vec(nullptr), comm_flat(nullptr),
-    last_cg_iterations(0), last_cg_residual(0.0), ncoupled_global(0), dt_next(0.0), limit_tag(0),
-    limit_kind(0), max_move(0.0), max_move_user(0.0), last_clamped(0)
+    vpred(nullptr), disp(nullptr), half(nullptr), xmid(nullptr), fbrown(nullptr),
+    resistance_varies(false), host(this), comm_mode(COMM_STATUS), comm_width(3), comm_vec(nullptr),
+    comm_flat(nullptr), last_cg_iterations(0), last_cg_residual(0.0), ncoupled_global(0),
+    dt_next(0.0), limit_tag(0), limit_kind(0), max_move(0.0), max_move_user(0.0), last_clamped(0)
 {
   substep = true;
   substeps_last = 0;
@@ -237,7 +237,7 @@ void FixEPDIntegrate::destroy_scratch()
   memory->destroy(status);
   memory->destroy(resistance);
   for (double ***vec :
-       {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &vpred, &disp, &half, &xmid})
+       {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &vpred, &disp, &half, &xmid, &fbrown})
     memory->destroy(*vec);
 }
 
@@ -249,7 +249,7 @@ void FixEPDIntegrate::grow_scratch()
   memory->create(status, nmax_scratch, "epd/integrate:status");
   memory->create(resistance, nmax_scratch, 6, "epd/integrate:resistance");
   for (double ***vec :
-       {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &vpred, &disp, &half, &xmid})
+       {&fext, &fheld, &fstiff, &vterm, &vbound, &vnew, &vpred, &disp, &half, &xmid, &fbrown})
     memory->create(*vec, nmax_scratch, 3, "epd/integrate:scratch");
 }
 
@@ -263,6 +263,18 @@ bool FixEPDIntegrate::contact_partner(int /*i*/, int j) const
   if (status[j] == PRESCRIBED || status[j] == PRESCRIBED + DEPOSITED) return true;
   if (!is_free(status[j])) return false;
   return deposit_mode == DEPOSIT_CONTACT || !is_deposited(status[j]);
+}
+
+// Whether a touching pair (i, j) is held by its contact: a partner that can hold it, and with
+// Brownian motion only one that adheres (a contact that does not adhere holds nothing against
+// the noise: it stays a candidate, reflecting, and the pair keeps its lubrication).
+bool FixEPDIntegrate::contact_holds(int i, int j, double gap) const
+{
+  if (!contact_partner(i, j)) return false;
+  if (!(temperature > 0.0)) return true;
+  const int *type = atom->type;
+  return vdw && vdw->acts_on_types(type[i], type[j]) &&
+         vdw->evaluator(type[i], type[j]).acts(atom->radius[i], atom->radius[j], gap);
 }
 
 // Pairs (free i, any j) within reach of an interaction or a contact at the start of the step,
@@ -295,7 +307,7 @@ void FixEPDIntegrate::find_near_pairs()
       if (vdw && vdw->acts_on_types(type[i], type[j]))
         within = within || vdw->evaluator(type[i], type[j]).acts(radius[i], radius[j], reach);
       if (!within) continue;
-      near.push_back({i, j, gap <= 1.5 * deposit_gap && contact_partner(i, j)});
+      near.push_back({i, j, gap <= 1.5 * deposit_gap && contact_holds(i, j, gap)});
     }
     near_count[i] = (int) near.size() - near_first[i];
   }
@@ -330,7 +342,7 @@ void FixEPDIntegrate::find_held()
     held[p.i] = 1;
     if (is_deposited(status[p.j])) on_deposit[p.i] = 1;
   }
-  if (deposit_mode != DEPOSIT_CONTACT) return;
+  if (deposit_mode != DEPOSIT_CONTACT || temperature > 0.0) return;    // walls do not adhere
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const FixEPDField::Wall &w : field->wall_list())
@@ -415,6 +427,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
   for (int i = 0; i < nlocal; i++)
     for (int d = 0; d < 3; d++) fheld[i][d] = fstiff[i][d] = fext[i][d];
   couplings.clear();
+  if (!midpoint) lubricated.clear();
   const epd::PairLubrication lub = lubricate ? lubricate->lubrication() : epd::PairLubrication();
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
@@ -438,6 +451,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     if (!lubricate || !lubricate->acts_on_types(type[i], type[j])) continue;
     if (!lub.acts(radius[i], radius[j], gap)) continue;
     const double beta = lub.resistance(radius[i], radius[j], gap);
+    if (!midpoint) lubricated.push_back({i, j, beta, {n[0], n[1], n[2]}});
     double *a = resistance[i];
     a[0] += beta * n[0] * n[0];
     a[1] += beta * n[1] * n[1];
@@ -498,6 +512,8 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
   // With deposit freeze, a free atom deposits where it meets a deposited atom or an electrode;
   // an atom held in a cluster meets them as contacts (if_held), so that the cluster stops there.
   const bool freeze = deposit_mode == DEPOSIT_FREEZE;
+  // Brownian particles reflect off contacts that do not adhere (see epd::Contact).
+  const bool brownian = temperature > 0.0;
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
     const bool deposit = freeze && status[j] == FROZEN + DEPOSITED;
@@ -537,6 +553,7 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
       if (law.acts(radius[i], radius[j], gap))
         c.adhesion = -law.force_over_r(radius[i], radius[j], gap, r) * r;
     }
+    c.restitution = (brownian && c.adhesion == 0.0 && !c.if_held) ? 1.0 : 0.0;
     contacts.push_back(c);
   }
   for (int i = 0; i < atom->nlocal; i++) {
@@ -549,8 +566,9 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
       c.kind = epd::ContactKind::Wall;
       c.n[w.dim] = c.na[w.dim] = w.side;
       c.closing = std::min(gap0, deposit_gap) - gap0;
-      c.touching = !freeze && gap0 <= 1.5 * deposit_gap;
+      c.touching = !freeze && !brownian && gap0 <= 1.5 * deposit_gap;
       c.if_held = freeze;
+      c.restitution = (brownian && !freeze) ? 1.0 : 0.0;
       contacts.push_back(c);
     }
   }
@@ -568,7 +586,10 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
 double FixEPDIntegrate::step_limit(bool at_run_start)
 {
   double **x = atom->x;
-  double **v = atom->v;
+  // With Brownian motion the velocities are mostly noise: the bounds follow the deterministic
+  // (terminal) ones, and the diffusion has a bound of its own.
+  const bool brownian = temperature > 0.0;
+  double **v = brownian ? vterm : atom->v;
   const double *radius = atom->radius;
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
@@ -643,6 +664,15 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
         sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
         sqrt(vterm[i][0] * vterm[i][0] + vterm[i][1] * vterm[i][1] + vterm[i][2] * vterm[i][2]));
     if (skin > 0.0) consider(epd::step_bound(0.5, skin, speed), tag[i], LIMIT_SKIN);
+    if (brownian) {
+      // Accuracy (sqrt(2 D dt) = sqrt(xfrac) R) and five standard deviations of the diffusion
+      // within half the skin, with the free diffusivity D (the largest, far from surfaces).
+      const double diff = force->boltz * temperature /
+                          epd::stokes_resistance(field->field_parameters().viscosity, radius[i]);
+      consider(epd::brownian_step_bound(xfrac, radius[i], diff), tag[i], LIMIT_BROWNIAN);
+      if (skin > 0.0)
+        consider(epd::brownian_step_bound(1.0, 0.1 * skin, diff), tag[i], LIMIT_BROWNIAN);
+    }
     if (lone[i]) continue;    // its approach takes sub-steps of its own
     for (const FixEPDField::Wall &w : field->wall_list()) {
       // Closing allowed per step: xfrac of the gap, but never less than xfrac*hmin, so that a
@@ -832,6 +862,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
 
   // Pass 1 with the resistances at the start of the step; pass 2 with those at its midpoint,
   // which makes the position-dependent lubrication second order in the step.
+  const bool brownian = temperature > 0.0;
+  if (brownian) brownian_forces(dt);
   advance_free(dt, false);
   if (resistance_varies) {
     for (int i = 0; i < nlocal; i++) {
@@ -843,10 +875,10 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     for (int i = 0; i < nall; i++)
       for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
     assemble(xmid, true);
+    if (brownian) add_brownian_forces();    // Fixman's midpoint: x_n's force, x*'s mobility
     advance_free(dt, true);
   }
 
-  const double kT = force->boltz * temperature;
   const double t_start = update->atime + (update->ntimestep - 1 - update->atimestep) * dt;
   std::vector<double> events;
   advance_lone(dt, t_start, events);
@@ -858,18 +890,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
       continue;
     }
     for (int d = 0; d < 3; d++) v[i][d] = vnew[i][d];
-    // Brownian increments of the self-resistance; held atoms move with their constraints.
-    if (kT > 0.0 && !constrained[i]) {
-      double normals[6], dv[3], dxt[3];
-      epd::counter_normals6(seed, (std::uint64_t) tag[i], (std::uint64_t) update->ntimestep,
-                            normals);
-      steps[i].thermal_kick(kT, normals, normals + 3, dv, dxt);
-      for (int d = 0; d < 3; d++) {
-        v[i][d] += dv[d];
-        disp[i][d] += dxt[d];
-      }
-    }
   }
+  if (brownian) project_held_gaps(dt);
 
   // Safeguard of very large fixed steps (as fix nve/limit): no atom moves more than max_move
   // in one step, so none jumps past the neighbour lists or out of a periodic box.
@@ -1047,6 +1069,102 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
     }
   }
   MPI_Allreduce(&count, &substeps_last, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+}
+
+// A held pair turns by up to about sqrt(xfrac) R per step under the noise, and its gap, held along
+// the line of centres predicted for the end of the step, then errs by about |turn error|^2/(2r),
+// enough now and then to leave the contact (gap > 1.5 hmin). The end positions are projected
+// back onto the held gap along their actual line of centres, each atom by its share of the pair's
+// Stokes mobility (the Stokes-weighted centre stays put), in a few Jacobi sweeps for clusters.
+void FixEPDIntegrate::project_held_gaps(double dt)
+{
+  const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  std::vector<double> shift;
+  for (int sweep = 0; sweep < 3; sweep++) {
+    forward_vec3(disp);
+    shift.assign(3 * (size_t) nall, 0.0);
+    double moved = 0.0;
+    for (const epd::Contact &c : contacts) {
+      if (!c.active || c.kind == epd::ContactKind::Wall) continue;
+      const int i = c.i, j = c.j;
+      double del0[3], end[3];
+      for (int d = 0; d < 3; d++) {
+        del0[d] = x[i][d] - x[j][d];
+        end[d] = del0[d] + disp[i][d] - disp[j][d];
+      }
+      const double r = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
+      const double hold = c.closing + c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2];
+      const double excess = r - hold;
+      if (!(excess > 0.0) || r == 0.0) continue;
+      const double mi = 1.0 / radius[i];
+      const double mj = (c.kind == epd::ContactKind::Pair) ? 1.0 / radius[j] : 0.0;
+      for (int d = 0; d < 3; d++) {
+        shift[3 * i + d] -= excess * mi / (mi + mj) * end[d] / r;
+        shift[3 * j + d] += excess * mj / (mi + mj) * end[d] / r;
+      }
+      moved += 1.0;
+    }
+    host.sum(&moved, 1);
+    if (moved == 0.0) break;
+    host.reverse_sum(shift.data(), 3);
+    for (int i = 0; i < nlocal; i++) {
+      if (!free_flag[i]) continue;
+      for (int d = 0; d < 3; d++) {
+        disp[i][d] += shift[3 * i + d];
+        atom->v[i][d] += shift[3 * i + d] / dt;
+      }
+    }
+  }
+}
+
+// The random force of the step (epd_brownian.h), drawn with the resistances at its start (the
+// assembly of the last end_of_step or setup): per atom and axis the Stokes and electrode part,
+// per lubricated pair one deviate along the line of centres. Each owner adds its atom's share;
+// the deviates are keyed by the IDs and the step, so no communication is needed.
+void FixEPDIntegrate::brownian_forces(double dt)
+{
+  const double kT = force->boltz * temperature;
+  double **x = atom->x;
+  const double *radius = atom->radius;
+  const tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const std::uint64_t step = update->ntimestep;
+  const double mu = field->field_parameters().viscosity;
+  const epd::WallLubrication &wall = field->wall_lubrication();
+  for (int i = 0; i < nlocal; i++) {
+    for (int d = 0; d < 3; d++) fbrown[i][d] = 0.0;
+    if (!free_flag[i]) continue;
+    double self[3], normals[6];
+    for (int d = 0; d < 3; d++) self[d] = epd::stokes_resistance(mu, radius[i]);
+    for (const FixEPDField::Wall &w : field->wall_list()) {
+      const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
+      if (field->wall_lubrication_enabled() && wall.acts(radius[i], gap))
+        self[w.dim] += wall.resistance(radius[i], gap);
+    }
+    epd::counter_normals6(seed, (std::uint64_t) tag[i], step, normals);
+    for (int d = 0; d < 3; d++)
+      fbrown[i][d] = epd::brownian_force_scale(kT, self[d], dt) * normals[d];
+  }
+  double period[3];
+  for (int d = 0; d < 3; d++) period[d] = domain->periodicity[d] ? domain->prd[d] : 0.0;
+  for (const epd::Coupling &c : lubricated) {
+    if (!free_flag[c.i]) continue;
+    const double del[3] = {x[c.i][0] - x[c.j][0], x[c.i][1] - x[c.j][1], x[c.i][2] - x[c.j][2]};
+    const std::uint64_t image = epd::pair_image_key(del, period, tag[c.i] < tag[c.j]);
+    const double f =
+        epd::brownian_force_scale(kT, c.beta, dt) *
+        epd::pair_normal(seed, (std::uint64_t) tag[c.i], (std::uint64_t) tag[c.j], step, image);
+    for (int d = 0; d < 3; d++) fbrown[c.i][d] += f * c.n[d];    // -f n on j: n flips there
+  }
+  add_brownian_forces();
+}
+
+void FixEPDIntegrate::add_brownian_forces()
+{
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int d = 0; d < 3; d++) fext[i][d] += fbrown[i][d];
 }
 
 // New velocities (vnew) and displacements (disp) of the free atoms for the assembled system.

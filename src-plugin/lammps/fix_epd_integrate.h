@@ -11,6 +11,7 @@ FixStyle(epd/integrate,FixEPDIntegrate);
 #ifndef LMP_FIX_EPD_INTEGRATE_H
 #define LMP_FIX_EPD_INTEGRATE_H
 
+#include "epd_brownian.h"
 #include "epd_integrator.h"
 #include "epd_lone_approach.h"
 #include "epd_physics.h"
@@ -93,6 +94,7 @@ class FixEPDIntegrate : public Fix {
   double **vbound;           // velocity the step control follows (captures as if caught)
   double **vnew, **vpred;    // the step's new v; the predictor's (a guess)
   double **disp, **half, **xmid;    // the step's displacement, midpoint
+  double **fbrown;                  // the step's random force (Brownian), drawn at its start
   bool resistance_varies;           // walls or pair lubrication: resistances depend on position
   std::vector<epd::ExponentialStep> steps;
   std::vector<unsigned char> free_flag;       // per local atom: integrated here
@@ -112,9 +114,11 @@ class FixEPDIntegrate : public Fix {
     bool touching;    // a contact held at the start of the step (gap <= 1.5 hmin)
   };
   std::vector<NearPair> near;
-  std::vector<double> capture_closing;     // per near pair: closing speed of a capture, or 0
-  std::vector<epd::Coupling> couplings;    // lubrication between two free atoms
-  std::vector<epd::Contact> contacts;      // contact constraints (held and candidates)
+  std::vector<double> capture_closing;      // per near pair: closing speed of a capture, or 0
+  std::vector<epd::Coupling> couplings;     // lubrication between two free atoms
+  std::vector<epd::Coupling> lubricated;    // every lubricated pair of a free atom at the step's
+                                            // start (any partner): the pairs of Brownian forces
+  std::vector<epd::Contact> contacts;       // contact constraints (held and candidates)
   epd::StepSolver solver;
 
   // communication of the solver's flat per-atom arrays
@@ -144,7 +148,15 @@ class FixEPDIntegrate : public Fix {
   int limit_kind;                    // which constraint: see LimitKind
   double max_move, max_move_user;    // largest displacement per step (default: half the skin)
   int last_clamped;                  // atoms whose displacement was limited in the last step
-  enum LimitKind { LIMIT_NONE, LIMIT_SKIN, LIMIT_WALL, LIMIT_PAIR, LIMIT_STIFFNESS, LIMIT_SLIDE };
+  enum LimitKind {
+    LIMIT_NONE,
+    LIMIT_SKIN,
+    LIMIT_WALL,
+    LIMIT_PAIR,
+    LIMIT_STIFFNESS,
+    LIMIT_SLIDE,
+    LIMIT_BROWNIAN
+  };
 
   void grow_scratch();
   void destroy_scratch();
@@ -157,11 +169,15 @@ class FixEPDIntegrate : public Fix {
   void assemble(double **x, bool midpoint);
   void add_contacts(double **x, bool midpoint);
   void advance_free(double dt, bool corrector);
+  void brownian_forces(double dt);
+  void add_brownian_forces();
+  void project_held_gaps(double dt);
   double step_limit(bool at_run_start);
   void choose_dt(bool at_run_start);
   int record_events(const std::vector<double> &events);    // returns the global count
   void forward_vec3(double **vec);
   bool contact_partner(int i, int j) const;
+  bool contact_holds(int i, int j, double gap) const;
   bool capturing(int i, int j, double gap, double closing) const;
   double count_resting();
 };

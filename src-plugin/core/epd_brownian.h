@@ -1,0 +1,78 @@
+/* Brownian motion of the EPD model: a random force held constant over each step.
+
+   The force on the free atoms has the covariance (2 kT / dt) R(x_n) of the resistance R at the
+   step's start (Stokes drag, electrode lubrication, pair lubrication coupling). It is built as a
+   sum of independent parts, one per term of R: per atom and axis a deviate with the self part
+   (Stokes + electrode, diagonal since the electrodes are axis planes), and per lubricated pair
+   one deviate along the line of centres, +f on one atom and -f on the other. No factor of R is
+   needed: any B with B B^T = R serves.
+
+   The integrator takes each step twice, the second time with the resistances at the midpoint
+   x* = x_n + dx_1/2 of the first pass. With the random force in both passes this is Fixman's
+   midpoint scheme (Fixman 1978; Delong, Balboa Usabiaga & Donev, J. Chem. Phys. 140, 134110,
+   2014): in the overdamped limit dx = dt M(x*) F_B, whose mean is kT div(M) dt (the drift that
+   makes the stationary density the Boltzmann one for a position-dependent mobility) and whose
+   covariance is 2 kT M dt. Contact constraints act on the random force as on any other.
+   With inertia the exponential step solves m dv/dt = F - R v + F_B exactly for F_B piecewise
+   constant: the long-time diffusion is kT/R for any step, the velocity variance kT/m for
+   dt << m/R; for larger steps v is the mean velocity over the step. */
+
+#ifndef EPD_BROWNIAN_H
+#define EPD_BROWNIAN_H
+
+#include "epd_integrator.h"
+
+#include <cmath>
+#include <cstdint>
+
+namespace epd {
+
+// Standard deviation (N) of one component of the random force for a resistance (kg/s).
+inline double brownian_force_scale(double kT, double resistance, double dt)
+{
+  return std::sqrt(2.0 * kT * resistance / dt);
+}
+
+// One standard normal deviate for the pair of atoms (a, b) at a step, the same from both sides,
+// so that both owners of a pair split over MPI ranks draw the same number. `image` tells apart
+// the periodic images of b that a sees in a small box (each image is a pair of its own, with
+// noise of its own): the periodic shift of the pair as seen from the lower ID (see
+// pair_image_key). Its stream is apart from the per-atom ones (counter_normals6) by the slot.
+inline double pair_normal(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t step,
+                          std::uint64_t image)
+{
+  constexpr double two_pi = 6.283185307179586476925;
+  constexpr std::uint64_t pair_slot = 0x5041495200000000ULL;    // "PAIR"
+  const std::uint64_t lo = a < b ? a : b, hi = a < b ? b : a;
+  const std::uint64_t key = splitmix64(splitmix64(lo) ^ hi) ^ image;
+  const double u1 = counter_uniform(seed, key, step, pair_slot);
+  const double u2 = counter_uniform(seed, key, step, pair_slot + 1);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(two_pi * u2);
+}
+
+// The periodic image of a pair: del = x_a - x_b (b's image as a sees it), period[d] the box
+// length of a periodic dimension (0 if not periodic). The shift round(del / L) per dimension
+// names the image; it is the same seen from b (del changes sign; std::round is odd) once
+// given from the lower ID's side. Packed as three 16-bit fields.
+inline std::uint64_t pair_image_key(const double del[3], const double period[3], bool a_is_lower)
+{
+  std::uint64_t key = 0;
+  for (int d = 0; d < 3; d++) {
+    long shift = (period[d] > 0.0) ? std::lround(del[d] / period[d]) : 0;
+    if (!a_is_lower) shift = -shift;
+    key = (key << 16) | (std::uint64_t) ((shift + 32768) & 0xffff);
+  }
+  return key;
+}
+
+// Largest step for Brownian accuracy: the free diffusion length sqrt(2 D dt) over the step is
+// sqrt(xfrac) of the radius (0.1 R at xfrac = 0.01). The scheme's error is first order in dt, so
+// it goes like xfrac, as that of the deterministic bounds.
+inline double brownian_step_bound(double xfrac, double radius, double diffusivity)
+{
+  return (diffusivity > 0.0) ? xfrac * radius * radius / (2.0 * diffusivity) : HUGE_VAL;
+}
+
+}    // namespace epd
+
+#endif
