@@ -57,6 +57,24 @@ int PairEPDGapBase::parse_gap_keyword(int narg, char **arg, int iarg)
   return 0;
 }
 
+void PairEPDGapBase::parse_gap_keywords(int narg, char **arg, int iarg)
+{
+  while (iarg < narg) {
+    const int used = parse_gap_keyword(narg, arg, iarg);
+    if (used == 0)
+      error->all(FLERR, "Unknown pair_style {} keyword: {}", style.substr(11), arg[iarg]);
+    iarg += used;
+  }
+}
+
+void PairEPDGapBase::coeff_without_values(int narg, char **arg)
+{
+  int ilo, ihi, jlo, jhi;
+  coeff_types(narg, arg, 0, ilo, ihi, jlo, jhi);
+  for (int i = ilo; i <= ihi; i++)
+    for (int j = std::max(jlo, i); j <= jhi; j++) setflag[i][j] = 1;
+}
+
 int PairEPDGapBase::coeff_types(int narg, char **arg, int nextra, int &ilo, int &ihi, int &jlo,
                                 int &jhi)
 {

@@ -26,20 +26,12 @@ void PairEPDLubricate::settings(int narg, char **arg)
     error->all(FLERR, "Illegal pair_style epd/lubricate command: missing viscosity mu (Pa s)");
   viscosity = EPD::parse_positive(lmp, "pair_style epd/lubricate", "Pair style epd/lubricate",
                                   "viscosity", narg, arg, 0);
-  int iarg = 1;
-  while (iarg < narg) {
-    const int used = parse_gap_keyword(narg, arg, iarg);
-    if (used == 0) error->all(FLERR, "Unknown pair_style epd/lubricate keyword: {}", arg[iarg]);
-    iarg += used;
-  }
+  parse_gap_keywords(narg, arg, 1);
 }
 
 void PairEPDLubricate::coeff(int narg, char **arg)
 {
-  int ilo, ihi, jlo, jhi;
-  coeff_types(narg, arg, 0, ilo, ihi, jlo, jhi);
-  for (int i = ilo; i <= ihi; i++)
-    for (int j = std::max(jlo, i); j <= jhi; j++) setflag[i][j] = 1;
+  coeff_without_values(narg, arg);
 }
 
 void PairEPDLubricate::init_style()
@@ -57,35 +49,16 @@ void PairEPDLubricate::compute(int eflag, int vflag)
   ev_init(eflag, vflag);
   if (resistance_elsewhere) return;
 
-  double **x = atom->x;
   double **v = atom->v;
   const double *radius = atom->radius;
   const int nlocal = atom->nlocal;
   const int newton_pair = force->newton_pair;
-
   const epd::PairLubrication lub{viscosity, cutoff_factor, gap_floor};
-
-  const int inum = list->inum;
-  const int *ilist = list->ilist;
-  const int *numneigh = list->numneigh;
-  int **firstneigh = list->firstneigh;
-
-  for (int ii = 0; ii < inum; ii++) {
-    const int i = ilist[ii];
-    const int *jlist = firstneigh[i];
-    const int jnum = numneigh[i];
-    for (int jj = 0; jj < jnum; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
-      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-      const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-      double r, gap;
-      if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) continue;
-      const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
-      const double fpair = lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
-
-      apply_pair_force(i, j, nlocal, newton_pair, del, fpair, 0.0);
-    }
-  }
+  for_each_pair_in_range([&](int i, int j, const double *del, double rsq, double, double gap) {
+    const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
+    const double fpair = lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
+    apply_pair_force(i, j, nlocal, newton_pair, del, fpair, 0.0);
+  });
   if (vflag_fdotr) virial_fdotr_compute();
 }
 

@@ -32,12 +32,7 @@ void PairEPDVdW::allocate()
 
 void PairEPDVdW::settings(int narg, char **arg)
 {
-  int iarg = 0;
-  while (iarg < narg) {
-    const int used = parse_gap_keyword(narg, arg, iarg);
-    if (used == 0) error->all(FLERR, "Unknown pair_style epd/vdw keyword: {}", arg[iarg]);
-    iarg += used;
-  }
+  parse_gap_keywords(narg, arg, 0);
 }
 
 void PairEPDVdW::coeff(int narg, char **arg)
@@ -71,60 +66,16 @@ double PairEPDVdW::init_one(int i, int j)
   return cut;
 }
 
-double PairEPDVdW::pair_energy(const epd::PairVanDerWaals &vdw, double ri, double rj,
-                               double gap) const
-{
-  double e = vdw.energy(ri, rj, gap);
-  if (offset_flag) e -= vdw.energy(ri, rj, epd::pair_cutoff_gap(ri, rj, cutoff_factor));
-  return e;
-}
-
 void PairEPDVdW::compute(int eflag, int vflag)
 {
-  ev_init(eflag, vflag);
-
-  double **x = atom->x;
-  const double *radius = atom->radius;
-  const int *type = atom->type;
-  const int nlocal = atom->nlocal;
-  const int newton_pair = force->newton_pair;
-
-  epd::PairVanDerWaals vdw{0.0, cutoff_factor, gap_floor};
-
-  const int inum = list->inum;
-  const int *ilist = list->ilist;
-  const int *numneigh = list->numneigh;
-  int **firstneigh = list->firstneigh;
-
-  for (int ii = 0; ii < inum; ii++) {
-    const int i = ilist[ii];
-    const int *jlist = firstneigh[i];
-    const int jnum = numneigh[i];
-    for (int jj = 0; jj < jnum; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
-      const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-      const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-      double r, gap;
-      if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) continue;
-      vdw.hamaker = hamaker[type[i]][type[j]];
-      const double fpair = vdw.force_over_r(radius[i], radius[j], gap, r);
-      const double evdwl = eflag ? pair_energy(vdw, radius[i], radius[j], gap) : 0.0;
-      apply_pair_force(i, j, nlocal, newton_pair, del, fpair, evdwl);
-    }
-  }
-  if (vflag_fdotr) virial_fdotr_compute();
+  compute_surface_force(eflag, vflag,
+                        [this](int itype, int jtype) { return evaluator(itype, jtype); });
 }
 
 double PairEPDVdW::single(int i, int j, int itype, int jtype, double rsq, double /*factor_coul*/,
                           double /*factor_lj*/, double &fforce)
 {
-  fforce = 0.0;
-  const double *radius = atom->radius;
-  double r, gap;
-  if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) return 0.0;
-  const epd::PairVanDerWaals vdw{hamaker[itype][jtype], cutoff_factor, gap_floor};
-  fforce = vdw.force_over_r(radius[i], radius[j], gap, r);
-  return pair_energy(vdw, radius[i], radius[j], gap);
+  return single_surface_force(i, j, rsq, evaluator(itype, jtype), fforce);
 }
 
 void *PairEPDVdW::extract(const char *str, int &dim)

@@ -37,7 +37,6 @@ class PairEPDVdW : public PairEPDGapBase {
   void allocate() override;
   void write_pair_restart(FILE *, int, int) override;
   void read_pair_restart(FILE *, int, int) override;
-  double pair_energy(const epd::PairVanDerWaals &, double ri, double rj, double gap) const;
 };
 
 }    // namespace LAMMPS_NS
