@@ -91,6 +91,7 @@ add_library(epdplugin MODULE
   src-plugin/lammps/pair_epd_gap_base.cpp
   src-plugin/lammps/pair_epd_lubricate.cpp
   src-plugin/lammps/pair_epd_vdw.cpp
+  src-plugin/lammps/pair_epd_yukawa.cpp
   src-plugin/lammps/fix_epd_field.cpp
   src-plugin/lammps/fix_epd_integrate.cpp)
 target_link_libraries(epdplugin PRIVATE epd_core)

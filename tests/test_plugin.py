@@ -38,10 +38,10 @@ def test_explicit_plugin_load_with_bare_binary(tmp_path):
     loaded = subprocess.run([binary, "-in", "in.test"], cwd=tmp_path, env=env,
                             capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
     assert loaded.returncode == 0, loaded.stdout[-2000:]
-    assert loaded.stdout.count("Loading plugin: EPD") == 4    # 2 pair + 2 fix styles
+    assert loaded.stdout.count("Loading plugin: EPD") == 5    # 3 pair + 2 fix styles
 
 
-@pytest.mark.parametrize("name", ["epd_lubricate", "epd_vdw"])
+@pytest.mark.parametrize("name", ["epd_lubricate", "epd_vdw", "epd_yukawa"])
 def test_python_module_sees_plugin_styles(name):
     """`import lammps` also applies the entry point (LAMMPS_PLUGIN_PATH) in-process."""
     code = ("from lammps import lammps; lmp = lammps(cmdargs=['-log', 'none', '-screen', 'none']);"

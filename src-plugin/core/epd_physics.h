@@ -228,6 +228,66 @@ struct PairVanDerWaals {
   }
 };
 
+// Screened double-layer repulsion between spheres (Eqs 11-12, Yukawa), generalised to unequal
+// radii. Eq 11 is the screened potential of a sphere of effective charge q (Eq 6/7) and radius R,
+//   V(r) = q/(4 pi eps0 eps_r) * e^{kappa R}/(1 + kappa R) * e^{-kappa r}/r;
+// for two spheres each carries its own screening factor (the DLVO linear superposition form):
+//   U(h) = q_i q_j/(4 pi eps0 eps_r) * e^{kappa Ri} e^{kappa Rj}/((1 + kappa Ri)(1 + kappa Rj))
+//          * e^{-kappa r}/r,   r = h + Ri + Rj,
+// which is q_j V_i(r) = q_i V_j(r) and for Ri = Rj is q times Eq 11. The force is
+//   F = -dU/dr = U (1 + kappa r)/r   (> 0: repulsion, the charges share the sign of zeta);
+// Eq 12 is its kappa R >> 1 limit (1 + kappa R -> kappa R). The exponentials e^{kappa R} (which
+// overflow for kappa R > 709) cancel against e^{-kappa r}: everything is written with
+// e^{-kappa h}, h >= gap_floor > 0, and the factors q/(1 + kappa R) ~ 6 pi eps0 eps_r zeta/kappa,
+// so that no term overflows. Below gap_floor the force is held at F(gap_floor) and the energy
+// continued linearly (as for van der Waals): an overlap stays finite. The interface is that of
+// PairVanDerWaals; attraction() is -F.
+struct PairDoubleLayer {
+  double zeta = 0.0;                // V
+  double rel_permittivity = 0.0;    //
+  double kappa = 0.0;               // 1/m (> 0 selects Eq 6 for the charges, as fix epd/field)
+  double cutoff_factor = 1.0;
+  double gap_floor = kDefaultGapFloor;
+
+  bool acts(double ri, double rj, double gap) const
+  {
+    return gap <= pair_cutoff_gap(ri, rj, cutoff_factor);
+  }
+
+  // q_i q_j/((1 + kappa Ri)(1 + kappa Rj) 4 pi eps0 eps_r) (J m): U = strength e^{-kappa h}/r.
+  double strength(double ri, double rj) const
+  {
+    const double qi = effective_charge(ri, rel_permittivity, zeta, kappa) / (1.0 + kappa * ri);
+    const double qj = effective_charge(rj, rel_permittivity, zeta, kappa) / (1.0 + kappa * rj);
+    return qi * qj / (4.0 * kPi * kVacuumPermittivity * rel_permittivity);
+  }
+
+  // Magnitude of the repulsion (N).
+  double repulsion(double ri, double rj, double gap) const
+  {
+    const double h = std::max(gap, gap_floor);
+    const double r = (ri + rj) + h;
+    return strength(ri, rj) * std::exp(-kappa * h) * (1.0 + kappa * r) / (r * r);
+  }
+
+  // The attraction in the sense of PairVanDerWaals (negative: a repulsion).
+  double attraction(double ri, double rj, double gap) const { return -repulsion(ri, rj, gap); }
+
+  double energy(double ri, double rj, double gap) const
+  {
+    const double h = std::max(gap, gap_floor);
+    const double u = strength(ri, rj) * std::exp(-kappa * h) / ((ri + rj) + h);
+    if (gap >= gap_floor) return u;
+    return u - repulsion(ri, rj, gap) * (gap - gap_floor);
+  }
+
+  // Scalar f such that F_i = f * del, del = x_i - x_j (repulsion pushes i away from j).
+  double force_over_r(double ri, double rj, double gap, double r) const
+  {
+    return -attraction(ri, rj, gap) / r;
+  }
+};
+
 // ---------------------------------------------------------------------------------------------
 // Particle-electrode lubrication, Eq 19 with the cut-off of Eq 21:
 //   F = -resistance * (v . n) n for h <= factor * R, n the wall normal into the fluid.

@@ -8,6 +8,7 @@
 #include "lammps.h"
 #include "pair_epd_lubricate.h"
 #include "pair_epd_vdw.h"
+#include "pair_epd_yukawa.h"
 
 using namespace LAMMPS_NS;
 
@@ -40,6 +41,11 @@ static Pair *create_pair_epd_vdw(LAMMPS *lmp)
   return new PairEPDVdW(lmp);
 }
 
+static Pair *create_pair_epd_yukawa(LAMMPS *lmp)
+{
+  return new PairEPDYukawa(lmp);
+}
+
 static Fix *create_fix_epd_integrate(LAMMPS *lmp, int narg, char **arg)
 {
   return new FixEPDIntegrate(lmp, narg, arg);
@@ -69,6 +75,11 @@ extern "C" void lammpsplugin_init(void *lmp_ptr, void *handle, void *regfunc)
   plugin.name = "epd/vdw";
   plugin.info = "EPD sphere-sphere van der Waals attraction (Eq 16)";
   plugin.creator.v1 = (lammpsplugin_factory1 *) &create_pair_epd_vdw;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.name = "epd/yukawa";
+  plugin.info = "EPD screened double-layer repulsion between spheres (Eqs 11-12, Yukawa)";
+  plugin.creator.v1 = (lammpsplugin_factory1 *) &create_pair_epd_yukawa;
   (*register_plugin)(&plugin, lmp);
 
   plugin.style = "fix";
