@@ -33,6 +33,8 @@ struct FixedPartner {
   bool lubricated;    // pair lubrication acts between the two types
   bool attracts;      // van der Waals acts between the two types
   PairVanDerWaals vdw;
+  bool repels = false;    // the double layer acts between the two types
+  PairDoubleLayer dlayer;
 };
 
 struct Electrode {
@@ -75,8 +77,8 @@ inline double gap_step_bound(double xfrac, double gap, double cutoff, double hmi
 class LoneApproach {
  public:
   // Integrates a particle (position x0, velocity v0, radius, inertia mass; mass 0: overdamped)
-  // over dt under the constant force f_const (everything but the van der Waals attraction of
-  // the partners, which is re-evaluated) among fixed partners and electrodes.
+  // over dt under the constant force f_const (everything but the van der Waals attraction and
+  // the double layer of the partners, which are re-evaluated) among fixed partners and electrodes.
   LoneResult integrate(const double x0[3], const double v0[3], double radius, double mass,
                        const double f_const[3], const std::vector<FixedPartner> &partners,
                        const std::vector<Electrode> &walls, const LoneSettings &s, double dt) const
@@ -129,17 +131,24 @@ class LoneApproach {
     return out;
   }
 
-  // Sum of the partners' van der Waals forces at x (to split a host's force array).
+  // Sum of the partners' van der Waals and double-layer forces at x (to split a host's force
+  // array).
   static void attraction(const double x[3], double radius,
                          const std::vector<FixedPartner> &partners, double f[3])
   {
     f[0] = f[1] = f[2] = 0.0;
     for (const FixedPartner &p : partners) {
-      if (!p.attracts) continue;
+      if (!p.attracts && !p.repels) continue;
       const PairGeometry g = pair_geometry(x, p.x, radius, p.radius);
-      if (g.r == 0.0 || !p.vdw.acts(radius, p.radius, g.gap)) continue;
-      const double fr = p.vdw.force_over_r(radius, p.radius, g.gap, g.r);
-      for (int k = 0; k < 3; k++) f[k] += fr * g.del[k];
+      if (g.r == 0.0) continue;
+      if (p.attracts && p.vdw.acts(radius, p.radius, g.gap)) {
+        const double fr = p.vdw.force_over_r(radius, p.radius, g.gap, g.r);
+        for (int k = 0; k < 3; k++) f[k] += fr * g.del[k];
+      }
+      if (p.repels && p.dlayer.acts(radius, p.radius, g.gap)) {
+        const double fr = p.dlayer.force_over_r(radius, p.radius, g.gap, g.r);
+        for (int k = 0; k < 3; k++) f[k] += fr * g.del[k];
+      }
     }
   }
 

@@ -4,6 +4,7 @@
 #include "fix_epd_field.h"
 #include "pair_epd_lubricate.h"
 #include "pair_epd_vdw.h"
+#include "pair_epd_yukawa.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -214,12 +215,13 @@ void FixEPDIntegrate::init()
 
   lubricate = dynamic_cast<PairEPDLubricate *>(force->pair_match("^epd/lubricate", 0));
   vdw = dynamic_cast<PairEPDVdW *>(force->pair_match("^epd/vdw", 0));
+  dlayer = dynamic_cast<PairEPDYukawa *>(force->pair_match("^epd/yukawa", 0));
   if (!comm->ghost_velocity)
     error->all(FLERR, "{} requires ghost atoms store velocity: use comm_modify vel yes", STYLE);
 
   if (force->pair) neighbor->add_request(this, NeighConst::REQ_FULL);
   resistance_varies = (!field->wall_list().empty() && field->wall_lubrication_enabled()) ||
-                      lubricate != nullptr || vdw != nullptr;
+                      lubricate != nullptr || vdw != nullptr || dlayer != nullptr;
   dt_next = update->dt;
 }
 
@@ -294,6 +296,8 @@ void FixEPDIntegrate::find_near_pairs()
         within = within || lub.acts(radius[i], radius[j], reach);
       if (vdw && vdw->acts_on_types(type[i], type[j]))
         within = within || vdw->evaluator(type[i], type[j]).acts(radius[i], radius[j], reach);
+      if (dlayer && dlayer->acts_on_types(type[i], type[j]))
+        within = within || dlayer->evaluator(type[i], type[j]).acts(radius[i], radius[j], reach);
       if (!within) continue;
       near.push_back({i, j, gap <= 1.5 * deposit_gap && contact_partner(i, j)});
     }
@@ -391,22 +395,20 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     }
   }
 
-  // At the midpoint, the van der Waals attraction (explicit, steep near contact) is taken at the
-  // midpoint too, which makes a capture second order like the lubrication.
-  if (midpoint && vdw) {
+  // At the midpoint, the van der Waals attraction (explicit, steep near contact) and the double
+  // layer are taken at the midpoint too, which makes a capture second order like the lubrication.
+  if (midpoint && (vdw || dlayer)) {
     double **x0 = atom->x;
     for (const NearPair &p : near) {
       const int i = p.i, j = p.j;
-      if (!vdw->acts_on_types(type[i], type[j])) continue;
-      const epd::PairVanDerWaals pair = vdw->evaluator(type[i], type[j]);
       for (int k = 0; k < 2; k++) {
         double **pos = (k == 0) ? x : x0;
         const double sign = (k == 0) ? 1.0 : -1.0;
         const double del[3] = {pos[i][0] - pos[j][0], pos[i][1] - pos[j][1], pos[i][2] - pos[j][2]};
         const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
         const double gap = epd::surface_gap(r, radius[i], radius[j]);
-        if (r == 0.0 || !pair.acts(radius[i], radius[j], gap)) continue;
-        const double fpair = pair.force_over_r(radius[i], radius[j], gap, r);
+        if (r == 0.0) continue;
+        const double fpair = surface_fpair(i, j, gap, r, true, true);
         for (int d = 0; d < 3; d++) fext[i][d] += sign * fpair * del[d];
       }
     }
@@ -421,18 +423,15 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     const epd::PairGeometry g = epd::pair_geometry(x[i], x[j], radius[i], radius[j]);
     if (g.r == 0.0) continue;
     const double *del = g.del, *n = g.n, r = g.r, gap = g.gap;
-    // The adhesion that holds a touching pair is internal to it: cancelled while the contact
-    // holds. The van der Waals force is taken at the midpoint and its capture resolved by the
-    // gap bound, so it is left out of the stiffness estimate.
-    if (vdw && vdw->acts_on_types(type[i], type[j])) {
-      const epd::PairVanDerWaals pair = vdw->evaluator(type[i], type[j]);
-      if (pair.acts(radius[i], radius[j], gap)) {
-        const double fpair = pair.force_over_r(radius[i], radius[j], gap, r);
-        for (int d = 0; d < 3; d++) {
-          if (p.touching) fheld[i][d] -= fpair * del[d];
-          fstiff[i][d] -= fpair * del[d];
-        }
-      }
+    // The adhesion that holds a touching pair (the net surface force: van der Waals + double
+    // layer) is internal to it: cancelled while the contact holds. The van der Waals force is
+    // taken at the midpoint and its capture resolved by the gap bound, so it is left out of the
+    // stiffness estimate; the double layer (an opening pair has no gap bound) stays in it.
+    const double fvdw = surface_fpair(i, j, gap, r, true, false);
+    const double fsurf = p.touching ? fvdw + surface_fpair(i, j, gap, r, false, true) : 0.0;
+    for (int d = 0; d < 3; d++) {
+      fheld[i][d] -= fsurf * del[d];
+      fstiff[i][d] -= fvdw * del[d];
     }
     if (p.touching) continue;
     if (!lubricate || !lubricate->acts_on_types(type[i], type[j])) continue;
@@ -494,7 +493,6 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
   double **v = atom->v;
   const double *radius = atom->radius;
   const tagint *tag = atom->tag;
-  const int *type = atom->type;
   // With deposit freeze, a free atom deposits where it meets a deposited atom or an electrode;
   // an atom held in a cluster meets them as contacts (if_held), so that the cluster stops there.
   const bool freeze = deposit_mode == DEPOSIT_FREEZE;
@@ -532,11 +530,8 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
     c.touching = p.touching;
     c.if_held = deposit;
     const double gap = epd::surface_gap(r, radius[i], radius[j]);
-    if (vdw && vdw->acts_on_types(type[i], type[j])) {
-      const epd::PairVanDerWaals law = vdw->evaluator(type[i], type[j]);
-      if (law.acts(radius[i], radius[j], gap))
-        c.adhesion = -law.force_over_r(radius[i], radius[j], gap, r) * r;
-    }
+    // the net attraction (negative: a double-layer repulsion that the contact must overcome)
+    c.adhesion = -surface_fpair(i, j, gap, r, true, true) * r;
     contacts.push_back(c);
   }
   for (int i = 0; i < atom->nlocal; i++) {
@@ -742,7 +737,31 @@ bool FixEPDIntegrate::capturing(int i, int j, double gap, double closing) const
     if (lub.acts(radius[i], radius[j], gap))
       resistance += lub.resistance(radius[i], radius[j], gap);
   }
-  return law.attraction(radius[i], radius[j], gap) / resistance >= 0.5 * closing;
+  double pull = law.attraction(radius[i], radius[j], gap);    // net of the double layer
+  if (dlayer && dlayer->acts_on_types(type[i], type[j])) {
+    const epd::PairDoubleLayer dl = dlayer->evaluator(type[i], type[j]);
+    if (dl.acts(radius[i], radius[j], gap)) pull += dl.attraction(radius[i], radius[j], gap);
+  }
+  return pull / resistance >= 0.5 * closing;
+}
+
+double FixEPDIntegrate::surface_fpair(int i, int j, double gap, double r, bool with_vdw,
+                                      bool with_dl) const
+{
+  const int *type = atom->type;
+  const double *radius = atom->radius;
+  double fpair = 0.0;
+  if (with_vdw && vdw && vdw->acts_on_types(type[i], type[j])) {
+    const epd::PairVanDerWaals law = vdw->evaluator(type[i], type[j]);
+    if (law.acts(radius[i], radius[j], gap))
+      fpair += law.force_over_r(radius[i], radius[j], gap, r);
+  }
+  if (with_dl && dlayer && dlayer->acts_on_types(type[i], type[j])) {
+    const epd::PairDoubleLayer law = dlayer->evaluator(type[i], type[j]);
+    if (law.acts(radius[i], radius[j], gap))
+      fpair += law.force_over_r(radius[i], radius[j], gap, r);
+  }
+  return fpair;
 }
 
 void FixEPDIntegrate::choose_dt(bool at_run_start)
@@ -1024,6 +1043,8 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
       p.lubricated = lubricate && lubricate->acts_on_types(type[i], type[j]);
       p.attracts = vdw && vdw->acts_on_types(type[i], type[j]);
       if (p.attracts) p.vdw = vdw->evaluator(type[i], type[j]);
+      p.repels = dlayer && dlayer->acts_on_types(type[i], type[j]);
+      if (p.repels) p.dlayer = dlayer->evaluator(type[i], type[j]);
       partners.push_back(p);
     }
     // The force array holds the attraction at the start of the step, re-evaluated here.

@@ -75,6 +75,7 @@ class FixEPDIntegrate : public Fix {
   class FixEPDField *field;
   class PairEPDLubricate *lubricate;
   class PairEPDVdW *vdw;
+  class PairEPDYukawa *dlayer = nullptr;    // double layer: a surface force like van der Waals
   class NeighList *list;
 
   // per-atom persistent state (exchanged with atoms and kept in restarts)
@@ -163,6 +164,8 @@ class FixEPDIntegrate : public Fix {
   void forward_vec3(double **vec);
   bool contact_partner(int i, int j) const;
   bool capturing(int i, int j, double gap, double closing) const;
+  // fpair (F_i = fpair del) of the van der Waals and/or double-layer force of a pair.
+  double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const;
   double count_resting();
 };
 
