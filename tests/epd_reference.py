@@ -1,5 +1,5 @@
 """Independent numpy reference for the EPD model (Lavrov, AIMS Materials Science) and its
-LAMMPS interface spec (pair styles epd/lubricate, epd/vdw; fix epd/field).
+LAMMPS interface spec (pair styles epd/lubricate, epd/vdw, epd/yukawa; fix epd/field).
 
 Written from the paper's equations and /tmp/epd_spec.md, not from the C++ sources. All
 quantities are SI. Every function is vectorised: scalars or arrays broadcast in the numpy way;
@@ -22,6 +22,10 @@ Physics (paper equation numbers)
 - ``vdw_pair_force``           Eq 16 as a vector, cut-off Eq 20
 - ``hamaker_energy``           Hamaker sphere-sphere energy (dU/dh = Eq 16)
 - ``vdw_pair_energy``          the spec's tallied energy: continuation below hmin, cut-off, shift
+- ``yukawa_log_energy``        log of the double-layer pair energy, Eq 11 for two radii
+- ``yukawa_force_magnitude``   -dU/dr of it (Eq 12 for kappa R >> 1), hmin floor
+- ``yukawa_pair_force``        as a vector (repulsive), cut-off Eq 20
+- ``yukawa_pair_energy``       the tallied energy: continuation below hmin, cut-off, shift
 - ``wall_lubrication_force``   Eq 19 with the cut-off of Eq 21 and the hmin floor
 - ``field_fix_forces``         everything fix epd/field adds, its added-mass rescaling and its
                                13-element global vector
@@ -58,6 +62,8 @@ __all__ = [
     "pair_geometry", "reduced_radius", "lubrication_beta", "lubrication_pair_force",
     "vdw_force_magnitude", "vdw_pair_force", "hamaker_energy", "hamaker_energy_condition",
     "vdw_energy_continued", "vdw_pair_energy",
+    "yukawa_log_energy", "yukawa_log_force", "yukawa_force_magnitude", "yukawa_pair_force",
+    "yukawa_pair_energy", "yukawa_eq12_force",
     "Wall", "WALL_NORMALS", "wall_gap", "wall_lubrication_force", "field_fix_forces",
     "FieldFixResult", "PairResult", "pair_forces",
     "QUANTUM", "QUANTUM_FINE", "FINE_LIMIT", "quantize", "PYTHAGOREAN_DIRECTIONS", "exact_pair_offset", "grid_centres",
@@ -376,6 +382,76 @@ def vdw_pair_energy(h, Ri, Rj, A, cutoff=CUTOFF_DEFAULT, hmin=HMIN_DEFAULT, shif
 
 
 # --------------------------------------------------------------------------------------------
+# double layer (Eqs 11-12): Yukawa potential between two spheres
+# --------------------------------------------------------------------------------------------
+#
+# Eq 11 is the screened potential of one sphere, V(r) = q/(4 pi eps0 eps_r) e^{kR}/(1+kR)
+# e^{-kr}/r. Between spheres i and j the energy is q_j V_i(r) with the screening factor of both
+# spheres (DLVO superposition): U = q_i q_j/(4 pi eps0 eps_r) e^{kRi}/(1+kRi) e^{kRj}/(1+kRj)
+# e^{-kr}/r, q from Eq 6. The exponentials are combined in log space here (e^{kR} alone overflows
+# for kR > 709): log U = log(q_i q_j/(4 pi eps0 eps_r)) + kRi - log1p(kRi) + kRj - log1p(kRj)
+# - kr - log r. The gap floor applies to r: r = Ri + Rj + max(h, hmin).
+
+
+def _yukawa_r(h, Ri, Rj, hmin):
+    return _a(Ri) + _a(Rj) + np.maximum(_a(h), hmin)
+
+
+def yukawa_log_energy(h, Ri, Rj, zeta, eps_r, kappa, hmin=HMIN_DEFAULT):
+    """log U (J) of the double-layer energy at gap max(h, hmin), for zeta != 0."""
+    Ri = _a(Ri)
+    Rj = _a(Rj)
+    r = _yukawa_r(h, Ri, Rj, hmin)
+    qq = q_eff(Ri, zeta, eps_r, kappa) * q_eff(Rj, zeta, eps_r, kappa)
+    kRi, kRj = kappa * Ri, kappa * Rj
+    return (np.log(qq / (4.0 * math.pi * EPS0 * eps_r)) + kRi - np.log1p(kRi) + kRj
+            - np.log1p(kRj) - kappa * r - np.log(r))
+
+
+def yukawa_log_force(h, Ri, Rj, zeta, eps_r, kappa, hmin=HMIN_DEFAULT):
+    """log F of the repulsion F = -dU/dr = U (1 + k r)/r at gap max(h, hmin)."""
+    r = _yukawa_r(h, Ri, Rj, hmin)
+    return (yukawa_log_energy(h, Ri, Rj, zeta, eps_r, kappa, hmin) + np.log1p(kappa * r)
+            - np.log(r))
+
+
+def yukawa_force_magnitude(h, Ri, Rj, zeta, eps_r, kappa, hmin=HMIN_DEFAULT):
+    """Repulsion (N) at gap max(h, hmin), no cut-off."""
+    return np.exp(yukawa_log_force(h, Ri, Rj, zeta, eps_r, kappa, hmin))
+
+
+def yukawa_eq12_force(r, R, zeta, eps_r, kappa):
+    """Eq 12 as printed (equal radii, kappa R >> 1), evaluated naively: overflows for kR > 354."""
+    q = q_eff(R, zeta, eps_r, kappa)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return (q * q / (4.0 * math.pi * EPS0 * eps_r) * (np.exp(kappa * R) / (kappa * R)) ** 2
+                * (1.0 + kappa * r) * np.exp(-kappa * r) / r**2)
+
+
+def yukawa_pair_force(xi, xj, Ri, Rj, zeta, eps_r, kappa, cutoff=CUTOFF_DEFAULT,
+                      hmin=HMIN_DEFAULT):
+    """Force on i, repulsive (away from j), zero beyond the Eq 20 cut-off."""
+    h, r, n, dx = pair_geometry(xi, xj, Ri, Rj)
+    F = yukawa_force_magnitude(h, Ri, Rj, zeta, eps_r, kappa, hmin)
+    act = h <= cutoff * np.maximum(_a(Ri), _a(Rj))
+    return np.where(act[..., None], F[..., None] * n, 0.0)
+
+
+def yukawa_pair_energy(h, Ri, Rj, zeta, eps_r, kappa, cutoff=CUTOFF_DEFAULT, hmin=HMIN_DEFAULT,
+                       shift=False):
+    """Energy epd/yukawa tallies: U(h) for h >= hmin, U(hmin) + F(hmin) (hmin - h) below; zero
+    beyond the cut-off; with shift=True minus U(cutoff max(Ri, Rj))."""
+    h = _a(h)
+    U = np.exp(yukawa_log_energy(h, Ri, Rj, zeta, eps_r, kappa, hmin))
+    F = yukawa_force_magnitude(h, Ri, Rj, zeta, eps_r, kappa, hmin)
+    U = np.where(h < hmin, U + F * (hmin - h), U)
+    hcut = cutoff * np.maximum(_a(Ri), _a(Rj))
+    if shift:
+        U = U - np.exp(yukawa_log_energy(hcut, Ri, Rj, zeta, eps_r, kappa, hmin))
+    return np.where(h <= hcut, U, 0.0)
+
+
+# --------------------------------------------------------------------------------------------
 # walls and fix epd/field
 # --------------------------------------------------------------------------------------------
 
@@ -496,8 +572,11 @@ class PairResult:
 
 
 def pair_forces(x, v, R, types=None, *, box=None, periodic=(False, False, False),
-                lubricate: dict | None = None, vdw: dict | None = None) -> PairResult:
-    """All-pairs sum of epd/lubricate and epd/vdw forces (O(N^2), minimum image).
+                lubricate: dict | None = None, vdw: dict | None = None,
+                yukawa: dict | None = None) -> PairResult:
+    """All-pairs sum of epd/lubricate, epd/vdw and epd/yukawa forces (O(N^2), minimum image).
+
+    yukawa: dict(zeta=..., eps_r=..., kappa=..., cutoff=1.0, hmin=4e-10, shift=False)
 
     lubricate: dict(mu=..., cutoff=1.0, hmin=4e-10)
     vdw: dict(A=<scalar or (ntypes+1, ntypes+1) matrix indexed by type>, cutoff=1.0,
@@ -550,6 +629,22 @@ def pair_forces(x, v, R, types=None, *, box=None, periodic=(False, False, False)
         np.add.at(eatom, j, 0.5 * U)
         energy = float(U.sum())
         nv = int(np.count_nonzero(mag))
+    if yukawa is not None:
+        y = dict(yukawa)
+        c = y.pop("cutoff", CUTOFF_DEFAULT)
+        hm = y.pop("hmin", HMIN_DEFAULT)
+        shift = y.pop("shift", False)
+        F = yukawa_pair_force(x[i], xj_img, R[i], R[j], cutoff=c, hmin=hm, **y)
+        np.add.at(force, i, F)
+        np.add.at(force, j, -F)
+        mag = np.sqrt(_dot(F, F))
+        np.add.at(abs_sum, i, mag)
+        np.add.at(abs_sum, j, mag)
+        h, _, _, _ = pair_geometry(x[i], xj_img, R[i], R[j])
+        U = yukawa_pair_energy(h, R[i], R[j], cutoff=c, hmin=hm, shift=shift, **y)
+        np.add.at(eatom, i, 0.5 * U)
+        np.add.at(eatom, j, 0.5 * U)
+        energy += float(U.sum())
     return PairResult(force, abs_sum, eatom, energy, nl, nv)
 
 
