@@ -301,11 +301,16 @@ def test_yukawa_newton_and_ranks(workdir, newton, nprocs):
     assert abs(th["E_vdwl"][0] - res.energy) <= RTOL * abs(res.energy)
 
 
-def test_yukawa_with_vdw_overlay(workdir):
-    """hybrid/overlay epd/vdw epd/yukawa: the sum of both references."""
-    style = ("pair_style hybrid/overlay epd/vdw epd/yukawa\npair_coeff * * epd/vdw 5e-20\n"
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_yukawa_with_vdw_overlay(workdir, nprocs):
+    """The deck's overlay granular + epd/lubricate + epd/vdw + epd/yukawa (four sub-styles: LAMMPS
+    22Jul2025 needs the tie-break of epd/yukawa's list cut-off to order their lists), at rest
+    and without contacts: the sum of the van der Waals and double-layer references."""
+    style = ("pair_style hybrid/overlay granular epd/lubricate 1e-3 epd/vdw epd/yukawa\n"
+             "pair_coeff * * granular hertz/material 1e8 0.5 0.3 tangential linear_history 10 1 "
+             "0.3 damping tsuji\npair_coeff * * epd/lubricate\npair_coeff * * epd/vdw 5e-20\n"
              "pair_coeff * * epd/yukawa\n")
-    x, R, f, _ = dense_forces(workdir, style=style)
+    x, R, f, _ = dense_forces(workdir, nprocs=nprocs, style=style)
     res = ref.pair_forces(x, None, R, box=DENSE_BOX, periodic=(True,) * 3, vdw=dict(A=5e-20),
                           yukawa=dict(zeta=ZETA, eps_r=EPS_R, kappa=DENSE_KAPPA))
     assert_forces_close(f, res.force, rtol=0.0, atol_scale=RTOL * res.abs_sum)

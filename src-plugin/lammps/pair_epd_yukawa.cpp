@@ -39,6 +39,16 @@ void PairEPDYukawa::init_style()
   law = {p.zeta, p.rel_permittivity, p.kappa, cutoff_factor, gap_floor};
 }
 
+// LAMMPS 22Jul2025 cannot order the neighbor lists of pair hybrid when three or more sub-styles
+// request lists of one cut-off besides a shorter one (lammps/lammps issue 4529, fixed by pull
+// request 5154): `hybrid/overlay granular epd/lubricate epd/vdw epd/yukawa` stops with "Failed
+// to reorder neighbor lists". The list of this style is made longer by 1e-9 relative, which
+// breaks the tie; every pair is filtered on its own gap, so the forces are unchanged.
+double PairEPDYukawa::init_one(int i, int j)
+{
+  return PairEPDGapBase::init_one(i, j) * (1.0 + 1e-9);
+}
+
 void PairEPDYukawa::compute(int eflag, int vflag)
 {
   compute_surface_force(eflag, vflag, [this](int, int) { return law; });

@@ -23,6 +23,7 @@ class PairEPDYukawa : public PairEPDGapBase {
   void settings(int, char **) override;
   void coeff(int, char **) override;
   void init_style() override;
+  double init_one(int, int) override;
   double single(int, int, int, int, double, double, double, double &) override;
 
   // zeta, permittivity and kappa of fix epd/field (read by init_style()), for fix epd/integrate.
