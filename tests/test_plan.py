@@ -209,17 +209,57 @@ def test_threshold_changes_decisions():
 
 
 @pytest.mark.no_plugin
-def test_zeta10_variant_flags_the_double_layer():
+def test_zeta10_variant_includes_the_double_layer():
     """|zeta| = 10 mV: v_inf x10, xi3 and xi5 /10, xi2 x10 (0.028 at R = 1 um, 1/kappa = 1 nm,
-    h = 1 nm) -> needed but not implemented: a warning."""
+    h = 1 nm) -> needed, and in the deck (pair epd/yukawa); --without double_layer leaves it
+    out with a warning."""
     p = make(["--zeta10"])
     assert p["scene"]["zeta"] == -10e-3
     assert p["v_inf"] == pytest.approx(10 * V_INF, rel=1e-12)
     assert per_radius(p, 1e-6)["gravity_field_ratio"] == pytest.approx(
         per_radius(make(), 1e-6)["gravity_field_ratio"] / 10, rel=1e-12)
     dl = force(p, "double layer")
-    assert dl["needed"] and not dl["in_deck"] and "NOT IMPLEMENTED" in dl["status"]
-    assert any("double layer" in w for w in p["warnings"])
+    assert dl["needed"] and dl["in_deck"] and dl["status"] == "included"
+    assert "epd/yukawa" in dl["style"]
+    # the largest xi2 of the scene: Table 1 at the smallest radius, largest Debye length, hmin
+    h, R, k = p["scene"]["hmin"], 1e-6, 1e9
+    xi2 = 3 * 10e-3 * math.exp(-k * h) / (2 * E * k * R * (h + 2 * R))
+    assert dl["max_ratio"] == pytest.approx(xi2, rel=1e-12)
+    assert dl["where"]["debye_length"] == pytest.approx(1e-9)
+    assert not any("double layer" in w for w in p["warnings"])
+    q = make(["--zeta10", "--without", "double_layer"])
+    dq = force(q, "double layer")
+    assert dq["needed"] and not dq["in_deck"] and "--without" in dq["status"]
+    assert any("double layer" in w for w in q["warnings"])
+
+
+SUBMICRON = ["--rmin", "1e-7", "--rmax", "5e-7", "--radii", "1e-7", "5e-7", "--debye-lengths",
+             "1e-9", "--natoms", "5", "--box", "2e-5"]
+
+
+@pytest.mark.no_plugin
+def test_submicron_scene_deck_has_the_double_layer(tmp_path):
+    """Submicron particles with a 1 nm Debye length (issue 10): xi2 ~ 0.5 at hmin, so the deck
+    has pair epd/yukawa (cut-off Eq 20) and gives fix epd/field the Debye length (Eq 6); the
+    paper's scene (xi2 < 1e-3) has neither."""
+    deck = tmp_path / "in.sub"
+    assert run_cli([*SUBMICRON, "--deck", str(deck)]).returncode == 0
+    text = deck.read_text()
+    assert "epd/yukawa cutoff ${dlcut} hmin ${hmin}" in text
+    assert "pair_coeff      * * epd/yukawa" in text
+    assert "variable        debye     index 1e-09" in text and "kappa ${kappa}" in text
+    assert "variable        dlcut     index 1.0" in text
+    p = make(SUBMICRON)
+    assert force(p, "double layer")["in_deck"]
+    assert any("selects Eq 6" in n for n in p["notes"])
+    paper_deck = tmp_path / "in.paper"
+    assert run_cli(["--deck", str(paper_deck)]).returncode == 0
+    text = paper_deck.read_text()
+    assert "epd/yukawa" not in text
+    assert "${kappa}" not in text and "variable        debye" not in text
+    lean = tmp_path / "in.lean"
+    assert run_cli([*SUBMICRON, "--without", "double_layer", "--deck", str(lean)]).returncode == 0
+    assert "epd/yukawa" not in lean.read_text() and "${kappa}" not in lean.read_text()
 
 
 @pytest.mark.no_plugin
@@ -358,6 +398,16 @@ def _run_deck(deck, workdir, steps):
     assert proc.returncode == 0, out[-3000:]
     assert "ERROR" not in out, out[-3000:]
     return out
+
+
+def test_submicron_deck_with_double_layer_runs(workdir):
+    """The deck with granular + epd/lubricate + epd/vdw + epd/yukawa sets up and runs."""
+    deck = workdir / "in.sub"
+    assert run_cli([*SUBMICRON, "--deck", str(deck)]).returncode == 0
+    out = _run_deck(deck, workdir, 100)
+    assert "Loop time" in out
+    frames = read_dump(workdir / "dump.epd.final")
+    assert frames[0]["id"].size == 5 and np.all(np.isfinite(frames[0]["x"]))
 
 
 @pytest.mark.parametrize("extra", [[], ["--without", "gravity", "brownian", "lubrication", "vdw"],

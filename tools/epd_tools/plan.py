@@ -53,7 +53,7 @@ PAPER = ("A. Lavrov, Discrete-element model of electrophoretic deposition in sys
 
 FACES = ("xlo", "xhi", "ylo", "yhi", "zlo", "zhi")
 AXES = ("-x", "+x", "-y", "+y", "-z", "+z")
-OPTIONAL_FORCES = ("gravity", "lubrication", "vdw", "brownian", "inertia")
+OPTIONAL_FORCES = ("gravity", "lubrication", "vdw", "double_layer", "brownian", "inertia")
 
 
 class PlanError(Exception):
@@ -468,6 +468,7 @@ def make_plan(opts: dict) -> dict:
                             eq4_over_eq3=float(v4[j] / v_inf), q_eff_eq6=float(q6[j])))
     kr_min = min(e["kappa_radius"] for e in eq4)
     dev = max(abs(1.0 - e["eq4_over_eq3"]) for e in eq4)
+    eq7_note = len(notes)
     notes.append(f"Eq 4 differs from Eq 3 by at most {dev:.2g} over the grid (kappa R >= "
                  f"{kr_min:.3g}); the deck uses Eq 7 (kappa R >> 1), as the paper does.")
     if kr_min < 100:
@@ -516,13 +517,8 @@ def make_plan(opts: dict) -> dict:
 
     forces = []
 
-    def add(name, needed, style, criterion, value, where, reason, excluded=False,
-            implemented=True):
-        if needed and not implemented:
-            status = "needed, NOT IMPLEMENTED"
-            warnings.append(f"{name}: {reason} -- the project has no style for it; the deck "
-                            "leaves it out.")
-        elif needed and excluded:
+    def add(name, needed, style, criterion, value, where, reason, excluded=False):
+        if needed and excluded:
             status = "needed, left out (--without)"
             warnings.append(f"{name} is needed ({reason}) but left out of the deck by --without.")
         elif needed:
@@ -565,12 +561,18 @@ def make_plan(opts: dict) -> dict:
     xi6max, w6 = at_max(xd[..., 5], None, grids_d, labels_d)
     w2 = {"radius": w2["radius"], "debye_length": 1.0 / w2["kappa"], "gap": w2["gap"]}
     w6 = {"radius": w6["radius"], "gap": w6["gap"]}
-    add("double layer (Eq 12, Yukawa)", xi2max >= thr, "none (no double-layer style)",
+    add("double layer (Eq 12, Yukawa)", xi2max >= thr, "pair epd/yukawa + fix epd/field kappa",
         f"xi2 >= {thr:g} at any gap >= hmin", xi2max, w2,
         f"xi2 <= {xi2max:.3g} (at {fmt_where(w2)}) {'>=' if xi2max >= thr else '<'} {thr:g}"
         f" at every gap; the unscreened Coulomb bound xi6 (Eq 14) reaches {xi6max:.3g} "
         f"(at {fmt_where(w6)}) but ignores the screening of kappa R >> 1",
-        implemented=False)
+        excluded="double_layer" in without)
+    if forces[-1]["in_deck"]:
+        notes[eq7_note] = (
+            f"Eq 4 differs from Eq 3 by at most {dev:.2g} over the grid (kappa R >= "
+            f"{kr_min:.3g}); the deck gives fix epd/field the Debye length "
+            f"{w2['debye_length']:.3g} m of the double layer (the grid's, where xi2 is largest), "
+            "which selects Eq 6 for q_eff (Eq 7 in its kappa R >> 1 limit).")
 
     br = ss["brownian_ratio"]
     kb = int(np.argmax(br))
@@ -857,6 +859,8 @@ def make_deck(plan: dict, command: str) -> str:
     gravity = _force(plan, "gravity")["in_deck"]
     lub = _force(plan, "lubrication")["in_deck"]
     vdw = _force(plan, "van der Waals")["in_deck"]
+    dlayer = _force(plan, "double layer")
+    dl = dlayer["in_deck"]
     brown = _force(plan, "Brownian")["in_deck"]
     inertia = _force(plan, "inertia")["in_deck"]
     ts = plan["time_steps"]["epd_integrate"]
@@ -951,6 +955,9 @@ def make_deck(plan: dict, command: str) -> str:
     var("Emag", s["efield"], "|E| (V/m)")
     if vdw:
         var("AH", s["hamaker"], "Hamaker constant (J)")
+    if dl:
+        var("debye", dlayer["where"]["debye_length"],
+            "Debye length 1/kappa (m): double layer Eq 11-12, q_eff Eq 6")
     if gravity:
         var("g", s["gravity"], f"|g| (m/s^2), along {s['gravity_axis']}")
     if brown:
@@ -962,6 +969,8 @@ def make_deck(plan: dict, command: str) -> str:
         var("wallcut", cut["wall_cutoff_factor"], "electrode lubrication cut-off / R, Eq 21")
     if vdw:
         var("vdwcut", cut["pair_cutoff_factor"], "van der Waals cut-off / max(Ri,Rj), Eq 20")
+    if dl:
+        var("dlcut", cut["pair_cutoff_factor"], "double-layer cut-off / max(Ri,Rj), Eq 20")
     w("# Contact (GRANULAR, a safeguard): Hertz with material parameters, softened Young modulus")
     var("Emod", 1e8, "Young modulus (Pa)")
     var("nu", 0.3, "Poisson ratio")
@@ -987,6 +996,8 @@ def make_deck(plan: dict, command: str) -> str:
     w("variable        eps0      equal 8.8541878128e-12")
     w("variable        vinf      equal v_eps0*v_epsr*abs(v_zeta)*v_Emag/v_mu     # Eq 3")
     w("variable        tau0min   equal 2.0*(v_rho_p+0.5*v_rho_f)*v_Rmin^2/(9.0*v_mu)  # Eq 25")
+    if dl:
+        w("variable        kappa     equal 1.0/v_debye                  # inverse Debye length")
     w(f"# field towards the electrode {face}: E_{ax} = "
       f"{'-' if d_towards < 0 else ''}sign(zeta)*|E| (see the sign note above)")
     comps = {}
@@ -1039,9 +1050,10 @@ def make_deck(plan: dict, command: str) -> str:
     w("# ---------------------------------------------------------------- interactions")
     gran = ("hertz/material ${Emod} ${e_rest} ${nu} tangential linear_history ${kt} ${xgt} "
             "${fric} damping tsuji")
-    if lub or vdw:
+    if lub or vdw or dl:
         w("# Contact (granular) + " + " + ".join(
-            n for n, on in (("lubrication (Eqs 17, 18)", lub), ("van der Waals (Eq 16)", vdw))
+            n for n, on in (("lubrication (Eqs 17, 18)", lub), ("van der Waals (Eq 16)", vdw),
+                            ("double layer (Eqs 11, 12)", dl))
             if on) + " within the cut-off gap of Eq 20")
         w("pair_style      hybrid/overlay granular &")
         parts = []
@@ -1049,6 +1061,8 @@ def make_deck(plan: dict, command: str) -> str:
             parts.append("epd/lubricate ${mu} cutoff ${lubcut} hmin ${hmin}")
         if vdw:
             parts.append("epd/vdw cutoff ${vdwcut} hmin ${hmin}")
+        if dl:
+            parts.append("epd/yukawa cutoff ${dlcut} hmin ${hmin}")
         for n, part in enumerate(parts):
             w(f"                {part}{' &' if n < len(parts) - 1 else ''}")
         w(f"pair_coeff      * * granular {gran}")
@@ -1056,8 +1070,11 @@ def make_deck(plan: dict, command: str) -> str:
             w("pair_coeff      * * epd/lubricate")
         if vdw:
             w("pair_coeff      * * epd/vdw ${AH}")
+        if dl:
+            w("pair_coeff      * * epd/yukawa")
     else:
-        w("# Contact only (granular): no lubrication or van der Waals in this scene")
+        w("# Contact only (granular): no lubrication, van der Waals or double layer in this "
+          "scene")
         w("pair_style      granular")
         w(f"pair_coeff      * * {gran}")
     w("neighbor        ${skin} bin")
@@ -1076,6 +1093,8 @@ def make_deck(plan: dict, command: str) -> str:
              "                permittivity ${epsr} fluid_density ${rho_f} &"]
     if gravity:
         field.append("                gravity ${gx} ${gy} ${gz} &")
+    if dl:
+        field.append("                kappa ${kappa} &")
     if lub:
         field.append(f"                wall {face} {coord} wall_cutoff ${{wallcut}} "
                      "wall_hmin ${hmin}")
