@@ -168,6 +168,47 @@ void test_pair_vdw()
   check_true("energy is negative (attractive)", vdw.energy(ri, rj, 1e-8) < 0.0);
 }
 
+void test_pair_double_layer()
+{
+  // Equal radii, moderate kappa R: q times Eq 11, F = -dU/dh (central difference), Eq 12 limit.
+  const double r = 1e-6, k = 1e8;
+  const epd::PairDoubleLayer dl{zeta, eps_r, k, 1.0, 4e-10};
+  const double q = epd::effective_charge(r, eps_r, zeta, k);
+  for (double h : {1e-9, 1e-8, 5e-8}) {
+    const double rr = 2 * r + h;
+    const double screen = std::exp(k * r) / (1 + k * r);
+    const double u11 = q * q / (4 * pi * eps0 * eps_r) * screen * screen * std::exp(-k * rr) / rr;
+    check_close("Eq 11 energy kappa h=" + std::to_string(k * h), dl.energy(r, r, h), u11, 1e-12);
+    const double d = 1e-4 / k;
+    check_close("F = -dU/dh kappa h=" + std::to_string(k * h), dl.repulsion(r, r, h),
+                -(dl.energy(r, r, h + d) - dl.energy(r, r, h - d)) / (2 * d), 1e-7);
+    const double eq12 = q * q / (4 * pi * eps0 * eps_r) *
+                        std::pow(screen * (1 + k * r) / (k * r), 2) * (1 + k * rr) *
+                        std::exp(-k * rr) / (rr * rr);
+    check_close("Eq 12 limit kappa h=" + std::to_string(k * h), dl.repulsion(r, r, h),
+                eq12 * std::pow(k * r / (1 + k * r), 2), 1e-12);
+  }
+  // kappa R = 1e4 .. 1e5: finite, positive, Table 1's xi2 asymptotics, symmetric, floored.
+  const epd::PairDoubleLayer thin{zeta, eps_r, 1e9, 1.0, 4e-10};
+  for (double rad : {1e-5, 1e-4}) {
+    const double h = 1e-9;
+    const double f = thin.repulsion(rad, rad, h);
+    const double drag = epd::stokes_resistance(mu, rad) * eps0 * eps_r * zeta * efield / mu;
+    const double xi2 = 3 * zeta * std::exp(-1e9 * h) / (2 * efield * 1e9 * rad * (h + 2 * rad));
+    check_close("xi2 asymptotics kappa R=" + std::to_string(1e9 * rad), f / drag, xi2,
+                10 / (1e9 * rad));
+    check_true("finite energy kappa R=" + std::to_string(1e9 * rad),
+               std::isfinite(thin.energy(rad, rad, -1e-6)) && thin.energy(rad, rad, -1e-6) > 0);
+  }
+  check_close("symmetric in Ri, Rj", thin.repulsion(1e-6, 3e-5, 2e-9),
+              thin.repulsion(3e-5, 1e-6, 2e-9), 1e-15);
+  check_true("held below hmin",
+             thin.repulsion(1e-5, 1e-5, -1e-7) == thin.repulsion(1e-5, 1e-5, 4e-10));
+  check_true("attraction is minus the repulsion",
+             thin.attraction(1e-5, 2e-5, 1e-9) == -thin.repulsion(1e-5, 2e-5, 1e-9));
+  check_true("zero far beyond the Debye length", thin.repulsion(1e-5, 1e-5, 1e-5) == 0.0);
+}
+
 void test_wall_lubrication()
 {
   const epd::WallLubrication wall{mu, 1.0, 4e-10};
@@ -274,6 +315,7 @@ int main()
   test_single_particle();
   test_pair_lubrication();
   test_pair_vdw();
+  test_pair_double_layer();
   test_wall_lubrication();
   test_scales();
   test_exponential_step();
