@@ -601,50 +601,41 @@ def pair_forces(x, v, R, types=None, *, box=None, periodic=(False, False, False)
     abs_sum = np.zeros(n)
     eatom = np.zeros(n)
     energy = 0.0
-    nl = nv = 0
-    if lubricate is not None:
-        F = lubrication_pair_force(x[i], xj_img, v[i], v[j], R[i], R[j], lubricate["mu"],
-                                   lubricate.get("cutoff", CUTOFF_DEFAULT),
-                                   lubricate.get("hmin", HMIN_DEFAULT))
+    h, _, _, _ = pair_geometry(x[i], xj_img, R[i], R[j])
+
+    def add(F, U=None):
+        """Adds the pair forces F (on i; -F on j) and energies U; returns the pairs acting."""
+        nonlocal energy
         np.add.at(force, i, F)
         np.add.at(force, j, -F)
         mag = np.sqrt(_dot(F, F))
         np.add.at(abs_sum, i, mag)
         np.add.at(abs_sum, j, mag)
-        nl = int(np.count_nonzero(mag))
+        if U is not None:
+            np.add.at(eatom, i, 0.5 * U)
+            np.add.at(eatom, j, 0.5 * U)
+            energy += float(U.sum())
+        return int(np.count_nonzero(mag))
+
+    nl = nv = 0
+    if lubricate is not None:
+        nl = add(lubrication_pair_force(x[i], xj_img, v[i], v[j], R[i], R[j], lubricate["mu"],
+                                        lubricate.get("cutoff", CUTOFF_DEFAULT),
+                                        lubricate.get("hmin", HMIN_DEFAULT)))
     if vdw is not None:
         A = vdw["A"]
         Aij = _a(A)[types[i], types[j]] if np.ndim(A) == 2 else np.full(i.shape, float(A))
         c = vdw.get("cutoff", CUTOFF_DEFAULT)
         hm = vdw.get("hmin", HMIN_DEFAULT)
-        F = vdw_pair_force(x[i], xj_img, R[i], R[j], Aij, c, hm)
-        np.add.at(force, i, F)
-        np.add.at(force, j, -F)
-        mag = np.sqrt(_dot(F, F))
-        np.add.at(abs_sum, i, mag)
-        np.add.at(abs_sum, j, mag)
-        h, _, _, _ = pair_geometry(x[i], xj_img, R[i], R[j])
-        U = vdw_pair_energy(h, R[i], R[j], Aij, c, hm, vdw.get("shift", False))
-        np.add.at(eatom, i, 0.5 * U)
-        np.add.at(eatom, j, 0.5 * U)
-        energy = float(U.sum())
-        nv = int(np.count_nonzero(mag))
+        nv = add(vdw_pair_force(x[i], xj_img, R[i], R[j], Aij, c, hm),
+                 vdw_pair_energy(h, R[i], R[j], Aij, c, hm, vdw.get("shift", False)))
     if yukawa is not None:
         y = dict(yukawa)
         c = y.pop("cutoff", CUTOFF_DEFAULT)
         hm = y.pop("hmin", HMIN_DEFAULT)
         shift = y.pop("shift", False)
-        F = yukawa_pair_force(x[i], xj_img, R[i], R[j], cutoff=c, hmin=hm, **y)
-        np.add.at(force, i, F)
-        np.add.at(force, j, -F)
-        mag = np.sqrt(_dot(F, F))
-        np.add.at(abs_sum, i, mag)
-        np.add.at(abs_sum, j, mag)
-        h, _, _, _ = pair_geometry(x[i], xj_img, R[i], R[j])
-        U = yukawa_pair_energy(h, R[i], R[j], cutoff=c, hmin=hm, shift=shift, **y)
-        np.add.at(eatom, i, 0.5 * U)
-        np.add.at(eatom, j, 0.5 * U)
-        energy += float(U.sum())
+        add(yukawa_pair_force(x[i], xj_img, R[i], R[j], cutoff=c, hmin=hm, **y),
+            yukawa_pair_energy(h, R[i], R[j], cutoff=c, hmin=hm, shift=shift, **y))
     return PairResult(force, abs_sum, eatom, energy, nl, nv)
 
 

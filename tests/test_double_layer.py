@@ -19,7 +19,7 @@ from lammps_runner import read_dump, run_lammps, write_sphere_data
 from test_bad_input import assert_clean_error, make_deck, run_checked
 from test_forces import (BOX, DUMP, RTOL, THERMO, PairSet, assert_forces_close, atom_labels,
                          axis_pairs, fmt, forces, header, log_uniform, near_hmin_gaps,
-                         write_data)
+                         vdw_style, write_data)
 
 ZETA = -0.02      # V
 EPS_R = 78.0
@@ -34,12 +34,7 @@ def field_fix(kappa, zeta=ZETA, fix_id="F", extra=""):
 
 
 def yukawa_style(cutoff=None, hmin=None):
-    s = "pair_style epd/yukawa"
-    if cutoff is not None:
-        s += f" cutoff {fmt(cutoff)}"
-    if hmin is not None:
-        s += f" hmin {fmt(hmin)}"
-    return s + "\npair_coeff * *\n"
+    return vdw_style(cutoff, hmin, name="epd/yukawa") + "\npair_coeff * *\n"
 
 
 def random_gap_pairs(rng, n, hlo, hhi, rmin, rmax, ntypes=3) -> PairSet:

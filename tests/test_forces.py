@@ -185,8 +185,8 @@ def lub_style(mu=MU, cutoff=None, hmin=None):
     return s
 
 
-def vdw_style(cutoff=None, hmin=None):
-    s = "pair_style epd/vdw"
+def vdw_style(cutoff=None, hmin=None, name="epd/vdw"):
+    s = f"pair_style {name}"
     if cutoff is not None:
         s += f" cutoff {fmt(cutoff)}"
     if hmin is not None:
