@@ -73,6 +73,27 @@ inline double brownian_step_bound(double xfrac, double radius, double diffusivit
   return (diffusivity > 0.0) ? xfrac * radius * radius / (2.0 * diffusivity) : HUGE_VAL;
 }
 
+// Lamperti coordinate of the gap h to an electrode, y(h) = int_0^h dh' / sqrt(D_n(h')), with the
+// normal diffusivity D_n = D h / (R + h) of the electrode lubrication within its reach (h <= reach)
+// and D beyond: in y the noise is that of a free coordinate (variance 2 dt), so the crossing test
+// of a Brownian bridge holds in it although D_n vanishes at the electrode.
+inline double wall_lamperti(double h, double radius, double diffusivity, double reach)
+{
+  const double inner = std::min(h, reach);
+  double y = std::sqrt(inner * (radius + inner)) + radius * std::asinh(std::sqrt(inner / radius));
+  if (h > reach) y += h - reach;
+  return y / std::sqrt(diffusivity);
+}
+
+// Probability that a Brownian path with ends y0, y1 > ymin over a step dt (unit-free noise of
+// variance 2 dt, as in wall_lamperti) went below ymin within the step: exp(-(y0-ymin)(y1-ymin)/dt).
+// It finds the deposition events that a step's ends miss (their number grows like 1/sqrt(dt)).
+inline double bridge_crossing(double y0, double y1, double ymin, double dt)
+{
+  if (y0 <= ymin || y1 <= ymin) return 1.0;
+  return std::exp(-(y0 - ymin) * (y1 - ymin) / dt);
+}
+
 }    // namespace epd
 
 #endif

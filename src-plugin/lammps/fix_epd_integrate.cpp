@@ -929,6 +929,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
   // deposited atom reaches hmin (linear in the step's displacement). With deposit contact the
   // gap is held at hmin from above, so touching (gap <= 1.5 hmin) counts.
   const double reach_held = 1.5 * deposit_gap;
+  const double kT = force->boltz * temperature;
+  const double mu = field->field_parameters().viscosity;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i]) || lone[i]) continue;    // lone atoms: events found in sub-steps
     double *dxi = disp[i];
@@ -949,7 +951,25 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     if (deposit_time[i] < 0.0) {
       for (const FixEPDField::Wall &w : field->wall_list()) {
         const double g0 = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
-        locate(g0, g0 + w.side * dxi[w.dim], -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1)));
+        const double g1 = g0 + w.side * dxi[w.dim];
+        const double face = -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1));
+        locate(g0, g1, face);
+        if (!brownian || deposit_mode != DEPOSIT_FREEZE || first <= 1.0 || g1 <= reach) continue;
+        const double diff = kT / epd::stokes_resistance(mu, radius[i]);
+        const double reach_lub = field->wall_lubrication_enabled()
+                                     ? field->wall_lubrication().cutoff_factor * radius[i]
+                                     : 0.0;
+        const double ymin = epd::wall_lamperti(deposit_gap, radius[i], diff, reach_lub);
+        const double p =
+            epd::bridge_crossing(epd::wall_lamperti(g0, radius[i], diff, reach_lub),
+                                 epd::wall_lamperti(g1, radius[i], diff, reach_lub), ymin, dt);
+        if (p > 1e-300 &&
+            epd::counter_uniform(seed, (std::uint64_t) tag[i], (std::uint64_t) update->ntimestep,
+                                 16 + 2 * w.dim + (w.side > 0 ? 0 : 1)) < p) {
+          first = 0.5;    // the excursion's time is not known better than within the step
+          what = face;
+          dxi[w.dim] = 2.0 * w.side * (deposit_gap - g0);    // halved below: the gap is hmin
+        }
       }
       for (const NearPair &p : near) {
         if (p.i != i || !is_deposited(status[p.j])) continue;
