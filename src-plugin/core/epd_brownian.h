@@ -73,16 +73,25 @@ inline double brownian_step_bound(double xfrac, double radius, double diffusivit
   return (diffusivity > 0.0) ? xfrac * radius * radius / (2.0 * diffusivity) : HUGE_VAL;
 }
 
-// Lamperti coordinate of the gap h to an electrode, y(h) = int_0^h dh' / sqrt(D_n(h')), with the
-// normal diffusivity D_n = D h / (R + h) of the electrode lubrication within its reach (h <= reach)
-// and D beyond: in y the noise is that of a free coordinate (variance 2 dt), so the crossing test
-// of a Brownian bridge holds in it although D_n vanishes at the electrode.
-inline double wall_lamperti(double h, double radius, double diffusivity, double reach)
+// Lamperti coordinate of a gap h, y(h) = int_0^h dh' sqrt(R_n(h') / kT), for the normal resistance
+// R_n = gamma + c / h within the lubrication's reach (h <= reach; c = 0 without lubrication) and
+// gamma beyond: in y the noise is that of a free coordinate (variance 2 dt), so the crossing
+// test of a Brownian bridge holds in it although the normal diffusivity vanishes at contact.
+// Electrode: gamma = 6 pi mu R, c = 6 pi mu R^2; fixed partner: c = beta(h) h of the pair.
+inline double gap_lamperti(double h, double gamma, double c, double reach, double kT)
 {
-  const double inner = std::min(h, reach);
-  double y = std::sqrt(inner * (radius + inner)) + radius * std::asinh(std::sqrt(inner / radius));
-  if (h > reach) y += h - reach;
-  return y / std::sqrt(diffusivity);
+  const double inner = std::max(0.0, std::min(h, reach));
+  double y = (c > 0.0) ? std::sqrt(inner * (gamma * inner + c)) +
+                             c / std::sqrt(gamma) * std::asinh(std::sqrt(gamma * inner / c))
+                       : std::sqrt(gamma) * inner;
+  if (h > reach) y += std::sqrt(gamma) * (h - reach);
+  return y / std::sqrt(kT);
+}
+
+// A key of its own for the noise of sub-step k of a global step.
+inline std::uint64_t substep_key(std::uint64_t step, long k)
+{
+  return splitmix64(step ^ 0x5355425354455000ULL) + (std::uint64_t) k;    // "SUBSTEP"
 }
 
 // Probability that a Brownian path with ends y0, y1 > ymin over a step dt (unit-free noise of

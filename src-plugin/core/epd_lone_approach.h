@@ -12,11 +12,20 @@
    Each sub-step is the scheme of the global step: the exponential step under the resistance and
    the forces at the start, then again at the midpoint (second order); it moves at most xfrac of
    each gap (never less than xfrac hmin). The deposition event is located linearly within the
-   sub-step where a gap reaches hmin. */
+   sub-step where a gap reaches hmin.
+
+   With Brownian motion (kT > 0) each sub-step carries the random force of epd_brownian.h
+   (Stokes + electrode part per axis, one deviate per lubricated partner along the line of
+   centres), the same in both passes (Fixman's midpoint), keyed by the sub-step. Next to a surface,
+   where the normal diffusivity vanishes like the gap, the sub-step keeps the diffusion within a
+   fraction sqrt(xfrac) of the distance to hmin in the gap's Lamperti coordinate (never below that
+   of hmin itself), and a sub-step whose ends miss hmin deposits with the Brownian-bridge
+   probability of an excursion to it. */
 
 #ifndef EPD_LONE_APPROACH_H
 #define EPD_LONE_APPROACH_H
 
+#include "epd_brownian.h"
 #include "epd_integrator.h"
 #include "epd_physics.h"
 
@@ -53,6 +62,9 @@ struct LoneSettings {
   double xfrac = 0.1;
   double min_substep = 0.0;    // floor of a sub-step (s), dtmin of the fix
   long max_substeps = 10000000;
+  // Brownian motion: kT > 0, and the keys of the particle's random numbers
+  double kT = 0.0;
+  std::uint64_t seed = 0, tag = 0, step = 0;
 };
 
 struct LoneResult {
@@ -91,9 +103,18 @@ class LoneApproach {
       system_at(x, radius, f_const, partners, walls, s, a, g);
       ExponentialStep step(a, mass);
       step.terminal(g, vterm);
-      double h = std::min(dt - t, bound(x, v, vterm, radius, partners, walls, s));
+      const bool brownian = s.kT > 0.0;
+      double h =
+          std::min(dt - t, bound(x, brownian ? vterm : v, vterm, radius, partners, walls, s));
+      if (brownian) h = std::min(h, brownian_bound(x, radius, partners, walls, s));
       if (h < s.min_substep) h = std::min(dt - t, s.min_substep);
       if (t + h > dt || dt - (t + h) < 1e-12 * dt) h = dt - t;
+      const std::uint64_t key = substep_key(s.step, out.substeps);
+      double fb[3] = {0.0, 0.0, 0.0};
+      if (brownian) {
+        random_force(x, radius, partners, walls, s, key, h, fb);
+        for (int k = 0; k < 3; k++) g[k] += fb[k];
+      }
 
       // pass 1 at the start, pass 2 at the midpoint
       double v1[3] = {v[0], v[1], v[2]}, d1[3];
@@ -101,6 +122,7 @@ class LoneApproach {
       step.advance(g, v1, d1);
       const double xm[3] = {x[0] + 0.5 * d1[0], x[1] + 0.5 * d1[1], x[2] + 0.5 * d1[2]};
       system_at(xm, radius, f_const, partners, walls, s, a, g);
+      for (int k = 0; k < 3; k++) g[k] += fb[k];
       ExponentialStep mid(a, mass);
       mid.set_step(h);
       double v2[3] = {v[0], v[1], v[2]}, d2[3];
@@ -110,6 +132,17 @@ class LoneApproach {
       double first = 2.0;
       long long what = 0;
       locate_event(x, d2, radius, partners, walls, s.hmin, first, what);
+      if (first > 1.0 && brownian && bridged(x, d2, radius, partners, walls, s, key, h, what)) {
+        // the excursion's time is not known better than within the sub-step: its middle
+        for (int k = 0; k < 3; k++) d2[k] *= 0.5;
+        onto_surface(x, d2, radius, partners, walls, s.hmin, what);
+        out.deposited = true;
+        out.event_time = t + 0.5 * h;
+        out.touched = what;
+        for (int k = 0; k < 3; k++) x[k] += d2[k];
+        for (double &c : v) c = 0.0;
+        break;
+      }
       if (first <= 1.0) {
         for (int k = 0; k < 3; k++) x[k] += first * d2[k];
         out.deposited = true;
@@ -153,6 +186,128 @@ class LoneApproach {
   }
 
  private:
+  // Normal resistance of a surface as gamma + c / h (epd::gap_lamperti): an electrode, or a
+  // fixed partner with pair lubrication; reach: where the lubrication ends.
+  static void normal_resistance(double radius, const Electrode *w, const FixedPartner *p,
+                                const LoneSettings &s, double &gamma, double &c, double &reach)
+  {
+    gamma = stokes_resistance(s.viscosity, radius);
+    c = 0.0;
+    reach = 0.0;
+    if (w) {
+      reach = s.wall.cutoff_factor * radius;
+      if (s.wall_lubrication) c = s.wall.resistance(radius, reach) * reach;
+    } else if (p) {
+      reach = s.lubrication.cutoff_factor * std::max(radius, p->radius);
+      if (p->lubricated && reach > 0.0)
+        c = s.lubrication.resistance(radius, p->radius, reach) * reach;
+    }
+  }
+
+  // Largest sub-step of the diffusion next to each surface: sqrt(2 dt) in the Lamperti coordinate
+  // at most sqrt(xfrac) of the distance to hmin, or of y(hmin) itself.
+  static double brownian_bound(const double x[3], double radius,
+                               const std::vector<FixedPartner> &partners,
+                               const std::vector<Electrode> &walls, const LoneSettings &s)
+  {
+    double limit = HUGE_VAL;
+    auto consider = [&](double gap, double gamma, double c, double reach) {
+      if (!(c > 0.0) || gap > reach) return;
+      const double y = gap_lamperti(gap, gamma, c, reach, s.kT);
+      const double ymin = gap_lamperti(s.hmin, gamma, c, reach, s.kT);
+      const double span = std::max(y - ymin, ymin);
+      limit = std::min(limit, 0.5 * s.xfrac * span * span);
+    };
+    double gamma, c, reach;
+    for (const Electrode &w : walls) {
+      normal_resistance(radius, &w, nullptr, s, gamma, c, reach);
+      consider(wall_gap(x[w.dim], w.coord, w.side, radius), gamma, c, reach);
+    }
+    for (const FixedPartner &p : partners) {
+      normal_resistance(radius, nullptr, &p, s, gamma, c, reach);
+      consider(pair_geometry(x, p.x, radius, p.radius).gap, gamma, c, reach);
+    }
+    return limit;
+  }
+
+  // The sub-step's random force (epd_brownian.h) at x.
+  static void random_force(const double x[3], double radius,
+                           const std::vector<FixedPartner> &partners,
+                           const std::vector<Electrode> &walls, const LoneSettings &s,
+                           std::uint64_t key, double h, double f[3])
+  {
+    double self[3], normals[6];
+    for (int k = 0; k < 3; k++) self[k] = stokes_resistance(s.viscosity, radius);
+    for (const Electrode &w : walls) {
+      const double gap = wall_gap(x[w.dim], w.coord, w.side, radius);
+      if (s.wall_lubrication && s.wall.acts(radius, gap))
+        self[w.dim] += s.wall.resistance(radius, gap);
+    }
+    counter_normals6(s.seed, s.tag, key, normals);
+    for (int k = 0; k < 3; k++) f[k] = brownian_force_scale(s.kT, self[k], h) * normals[k];
+    for (const FixedPartner &p : partners) {
+      if (!p.lubricated) continue;
+      const PairGeometry g = pair_geometry(x, p.x, radius, p.radius);
+      if (g.r == 0.0 || !s.lubrication.acts(radius, p.radius, g.gap)) continue;
+      const double w =
+          brownian_force_scale(s.kT, s.lubrication.resistance(radius, p.radius, g.gap), h) *
+          pair_normal(s.seed, s.tag, (std::uint64_t) p.tag, key, 0);
+      for (int k = 0; k < 3; k++) f[k] += w * g.n[k];
+    }
+  }
+
+  // Whether the sub-step from x by d made a Brownian excursion to hmin of a surface (the first
+  // drawn), and which (what: partner tag, or -1 - face).
+  static bool bridged(const double x[3], const double d[3], double radius,
+                      const std::vector<FixedPartner> &partners,
+                      const std::vector<Electrode> &walls, const LoneSettings &s, std::uint64_t key,
+                      double h, long long &what)
+  {
+    double gamma, c, reach;
+    int slot = 0;
+    auto crossed = [&](double g0, double g1) {
+      const double y0 = gap_lamperti(g0, gamma, c, reach, s.kT);
+      const double y1 = gap_lamperti(g1, gamma, c, reach, s.kT);
+      const double ymin = gap_lamperti(s.hmin, gamma, c, reach, s.kT);
+      const double p = bridge_crossing(y0, y1, ymin, h);
+      return p > 1e-300 && counter_uniform(s.seed, s.tag, key, 16 + slot++) < p;
+    };
+    const double x1[3] = {x[0] + d[0], x[1] + d[1], x[2] + d[2]};
+    for (const Electrode &w : walls) {
+      normal_resistance(radius, &w, nullptr, s, gamma, c, reach);
+      if (crossed(wall_gap(x[w.dim], w.coord, w.side, radius),
+                  wall_gap(x1[w.dim], w.coord, w.side, radius))) {
+        what = -1 - w.face;
+        return true;
+      }
+    }
+    for (const FixedPartner &p : partners) {
+      normal_resistance(radius, nullptr, &p, s, gamma, c, reach);
+      if (crossed(pair_geometry(x, p.x, radius, p.radius).gap,
+                  pair_geometry(x1, p.x, radius, p.radius).gap)) {
+        what = p.tag;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // Moves the end x + d of a deposition onto the surface `what` (its gap then hmin).
+  static void onto_surface(const double x[3], double d[3], double radius,
+                           const std::vector<FixedPartner> &partners,
+                           const std::vector<Electrode> &walls, double hmin, long long what)
+  {
+    const double x1[3] = {x[0] + d[0], x[1] + d[1], x[2] + d[2]};
+    for (const Electrode &w : walls)
+      if (what == -1 - w.face)
+        d[w.dim] += w.side * (hmin - wall_gap(x1[w.dim], w.coord, w.side, radius));
+    for (const FixedPartner &p : partners) {
+      if (what != p.tag) continue;
+      const PairGeometry g = pair_geometry(x1, p.x, radius, p.radius);
+      for (int k = 0; k < 3; k++) d[k] += (hmin - g.gap) * g.n[k];
+    }
+  }
+
   static void system_at(const double x[3], double radius, const double f_const[3],
                         const std::vector<FixedPartner> &partners,
                         const std::vector<Electrode> &walls, const LoneSettings &s, double a[3][3],

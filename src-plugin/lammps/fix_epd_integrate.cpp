@@ -324,7 +324,7 @@ void FixEPDIntegrate::find_lone()
 {
   const int nlocal = atom->nlocal;
   lone.assign(nlocal, 0);
-  if (!substep || !adapt || deposit_mode != DEPOSIT_FREEZE || temperature > 0.0) return;
+  if (!substep || !adapt || deposit_mode != DEPOSIT_FREEZE) return;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i]) || held[i]) continue;
     bool alone = true;
@@ -955,14 +955,12 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
         const double face = -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1));
         locate(g0, g1, face);
         if (!brownian || deposit_mode != DEPOSIT_FREEZE || first <= 1.0 || g1 <= reach) continue;
-        const double diff = kT / epd::stokes_resistance(mu, radius[i]);
-        const double reach_lub = field->wall_lubrication_enabled()
-                                     ? field->wall_lubrication().cutoff_factor * radius[i]
-                                     : 0.0;
-        const double ymin = epd::wall_lamperti(deposit_gap, radius[i], diff, reach_lub);
-        const double p =
-            epd::bridge_crossing(epd::wall_lamperti(g0, radius[i], diff, reach_lub),
-                                 epd::wall_lamperti(g1, radius[i], diff, reach_lub), ymin, dt);
+        // A Brownian excursion to hmin within the step (epd::bridge_crossing).
+        const double gamma = epd::stokes_resistance(mu, radius[i]);
+        const double c = field->wall_lubrication_enabled() ? gamma * radius[i] : 0.0;
+        const double reach_lub = field->wall_lubrication().cutoff_factor * radius[i];
+        auto y = [&](double h) { return epd::gap_lamperti(h, gamma, c, reach_lub, kT); };
+        const double p = epd::bridge_crossing(y(g0), y(g1), y(deposit_gap), dt);
         if (p > 1e-300 &&
             epd::counter_uniform(seed, (std::uint64_t) tag[i], (std::uint64_t) update->ntimestep,
                                  16 + 2 * w.dim + (w.side > 0 ? 0 : 1)) < p) {
@@ -1066,6 +1064,9 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
   settings.hmin = deposit_gap;
   settings.xfrac = xfrac;
   settings.min_substep = dtmin;
+  settings.kT = force->boltz * temperature;
+  settings.seed = seed;
+  settings.step = (std::uint64_t) update->ntimestep;
   std::vector<epd::Electrode> walls;
   for (const FixEPDField::Wall &w : field->wall_list())
     walls.push_back({w.dim, w.side, w.coord, 2 * w.dim + (w.side > 0 ? 0 : 1)});
@@ -1093,6 +1094,7 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
     epd::LoneApproach::attraction(x[i], radius[i], partners, fvdw);
     for (int d = 0; d < 3; d++) fconst[d] = atom->f[i][d] - fvdw[d];
     const double mass = steps[i].mass;
+    settings.tag = (std::uint64_t) atom->tag[i];
     const epd::LoneResult res = approach.integrate(x[i], atom->v[i], radius[i], mass, fconst,
                                                    partners, walls, settings, dt);
     count += res.substeps;
