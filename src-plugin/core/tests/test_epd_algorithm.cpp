@@ -5,6 +5,7 @@
 
 #include "epd_lone_approach.h"
 #include "epd_physics.h"
+#include "epd_brownian.h"
 #include "epd_step_solver.h"
 
 #include <cmath>
@@ -238,8 +239,83 @@ void test_lone_approach()
 
 }    // namespace
 
+// Elastic contacts (restitution 1, Brownian particles without adhesion): the overshoot is
+// reflected. A sphere at gap h0 driven into the electrode by F over dt would end at
+// h0 - F dt / g; it ends at 2 hmin - (h0 - F dt / g), with the wall force 2 (F - g (h0-hmin)/dt).
+// A pair of unequal spheres driven together: the same along the line of centres, and the
+// Stokes-weighted centre moves as without the contact (internal impulse).
+void test_elastic_rebound()
+{
+  const double r = 1e-6, F = 1e-12, dt = 1e-3, h0 = 2e-9;
+  const double g = epd::stokes_resistance(mu, r);
+  Scene s({r});
+  s.f[0] = {-F, 0.0, 0.0};
+  epd::Contact w;
+  w.i = 0;
+  w.kind = epd::ContactKind::Wall;
+  w.n[0] = w.na[0] = 1.0;
+  w.closing = hmin - h0;
+  w.restitution = 1.0;
+  s.contacts.push_back(w);
+  s.solve(dt);
+  const double free_end = h0 - F * dt / g;
+  check_close("elastic wall: reflected gap", h0 + s.dx[0][0], 2.0 * hmin - free_end, 1e-9, false);
+  check_true("elastic wall: not left active", !s.contacts[0].active);
+  check_close("elastic wall: rebound force", s.contacts[0].rebound,
+              2.0 * (F - g * (h0 - hmin) / dt), 1e-9, false);
+
+  const double r1 = 1e-6, r2 = 3e-6;
+  Scene p({r1, r2});
+  const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
+  p.f[0] = {0.0, -F, 0.0};    // 0 above 1 along y, pushed together
+  p.f[1] = {0.0, 0.5 * F, 0.0};
+  epd::Contact c = pair_contact(0, 1, 0.0);
+  c.touching = false;
+  c.closing = hmin - h0;
+  c.restitution = 1.0;
+  p.contacts.push_back(c);
+  p.solve(dt);
+  const double rel_free = (-F / g1 - 0.5 * F / g2) * dt;    // change of the gap, unconstrained
+  check_close("elastic pair: reflected gap", h0 + p.dx[0][1] - p.dx[1][1],
+              2.0 * hmin - (h0 + rel_free), 1e-9, false);
+  check_close("elastic pair: Stokes-weighted centre as if free",
+              (g1 * p.dx[0][1] + g2 * p.dx[1][1]) / (g1 + g2), (-F + 0.5 * F) * dt / (g1 + g2),
+              1e-9, false);
+}
+
+// The Brownian helpers: the Lamperti coordinate of the electrode gap has dy/dh = 1/sqrt(D_n)
+// (finite differences), and the pair deviate is the same from both sides and per image.
+void test_brownian_helpers()
+{
+  const double r = 1e-6, kT = 4.1e-21;
+  const double g = epd::stokes_resistance(mu, r), c = g * r;
+  for (double h : {1e-9, 1e-7, 5e-7}) {
+    const double dh = 1e-6 * h;
+    const double dydh =
+        (epd::gap_lamperti(h + dh, g, c, r, kT) - epd::gap_lamperti(h - dh, g, c, r, kT)) /
+        (2.0 * dh);
+    check_close("Lamperti slope at h = " + std::to_string(h), dydh, std::sqrt((g + c / h) / kT),
+                1e-6, false);
+  }
+  check_close("Lamperti beyond the reach",
+              epd::gap_lamperti(2 * r, g, c, r, kT) - epd::gap_lamperti(r, g, c, r, kT),
+              std::sqrt(g / kT) * r, 1e-12, false);
+  const double del[3] = {-3e-6, 1e-6, 0.0}, minus[3] = {3e-6, -1e-6, 0.0};
+  const double period[3] = {5e-6, 0.0, 0.0};
+  const std::uint64_t ka = epd::pair_image_key(del, period, true);
+  const std::uint64_t kb = epd::pair_image_key(minus, period, false);
+  check_true("pair image key: the same from both sides", ka == kb);
+  const double other[3] = {2e-6, 1e-6, 0.0};
+  check_true("pair image key: another image differs",
+             ka != epd::pair_image_key(other, period, true));
+  check_true("pair deviate: symmetric",
+             epd::pair_normal(7, 3, 9, 11, ka) == epd::pair_normal(7, 9, 3, 11, kb));
+}
+
 int main()
 {
+  test_elastic_rebound();
+  test_brownian_helpers();
   test_held_doublet();
   test_release_and_capture();
   test_wall_contact_and_coupling();
