@@ -35,16 +35,23 @@ static const char *const STYLE = "Fix epd/integrate";
 enum PreviousSlot { PREV_X = 0, PREV_F = 3, PREV_SET = 6, PREV_STIFFNESS = 7, PREV_RESISTANCE = 8 };
 static constexpr int NPREV = 9;
 static constexpr int NPERATOM = 2 + NPREV;
-static constexpr double DEPOSITED = 4.0;    // added to the status of deposited atoms
 
 namespace {
-inline bool is_free(double status)
+inline bool is_free(unsigned char state)
 {
-  return status == 0.0 || status == DEPOSITED;
+  return !(state & (FixEPDIntegrate::STATE_FROZEN | FixEPDIntegrate::STATE_PRESCRIBED));
 }
-inline bool is_deposited(double status)
+inline bool is_frozen(unsigned char state)
 {
-  return status >= DEPOSITED;
+  return state & FixEPDIntegrate::STATE_FROZEN;
+}
+inline bool is_prescribed(unsigned char state)
+{
+  return state & FixEPDIntegrate::STATE_PRESCRIBED;
+}
+inline bool is_deposited(unsigned char state)
+{
+  return state & FixEPDIntegrate::STATE_DEPOSITED;
 }
 }    // namespace
 
@@ -262,7 +269,7 @@ void FixEPDIntegrate::grow_scratch()
 
 bool FixEPDIntegrate::contact_partner(int /*i*/, int j) const
 {
-  if (status[j] == PRESCRIBED || status[j] == PRESCRIBED + DEPOSITED) return true;
+  if (is_prescribed(status[j])) return true;
   if (!is_free(status[j])) return false;
   return deposit_mode == DEPOSIT_CONTACT || !is_deposited(status[j]);
 }
@@ -329,7 +336,7 @@ void FixEPDIntegrate::find_lone()
     if (!is_free(status[i]) || held[i]) continue;
     bool alone = true;
     for (int k = near_first[i]; k < near_first[i] + near_count[i] && alone; k++)
-      alone = status[near[k].j] == FROZEN + DEPOSITED;
+      alone = is_frozen(status[near[k].j]) && is_deposited(status[near[k].j]);
     lone[i] = alone ? 1 : 0;
   }
 }
@@ -375,9 +382,9 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
 
   if (!midpoint) {
     for (int i = 0; i < nlocal; i++) {
-      double s = (mask[i] & groupbit) ? FREE : PRESCRIBED;
-      if (s == FREE && deposit_time[i] >= 0.0 && deposit_mode == DEPOSIT_FREEZE) s = FROZEN;
-      if (deposit_time[i] >= 0.0) s += DEPOSITED;
+      unsigned char s = (mask[i] & groupbit) ? 0 : STATE_PRESCRIBED;
+      if (s == 0 && deposit_time[i] >= 0.0 && deposit_mode == DEPOSIT_FREEZE) s = STATE_FROZEN;
+      if (deposit_time[i] >= 0.0) s |= STATE_DEPOSITED;
       status[i] = s;
     }
     comm_mode = COMM_STATUS;
@@ -478,7 +485,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
   steps.resize(nlocal);
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) {
-      const double scale = (status[i] == FROZEN || status[i] == FROZEN + DEPOSITED) ? 0.0 : 1.0;
+      const double scale = is_frozen(status[i]) ? 0.0 : 1.0;
       for (int d = 0; d < 3; d++) vterm[i][d] = scale * v[i][d];
       continue;
     }
@@ -514,7 +521,7 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
   const bool brownian = temperature > 0.0;
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
-    const bool deposit = freeze && status[j] == FROZEN + DEPOSITED;
+    const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
     if (!contact_partner(i, j) && !deposit) continue;
     const bool pair = is_free(status[j]);
     if (pair && tag[i] >= tag[j]) continue;
@@ -885,7 +892,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
   advance_free(dt, false);
   if (resistance_varies) {
     for (int i = 0; i < nlocal; i++) {
-      const double scale = is_free(status[i]) ? 0.5 : (status[i] == PRESCRIBED ? 0.5 * dt : 0.0);
+      const double scale = is_free(status[i]) ? 0.5 : (is_prescribed(status[i]) ? 0.5 * dt : 0.0);
       for (int d = 0; d < 3; d++) half[i][d] = scale * (is_free(status[i]) ? disp[i][d] : v[i][d]);
     }
     forward_vec3(half);
@@ -903,7 +910,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
 
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) {
-      if (status[i] == FROZEN || status[i] == FROZEN + DEPOSITED)
+      if (is_frozen(status[i]))
         for (int d = 0; d < 3; d++) v[i][d] = 0.0;
       continue;
     }
@@ -1457,7 +1464,7 @@ int FixEPDIntegrate::pack_forward_comm(int n, int *list_, double *buf, int, int 
 {
   int m = 0;
   if (comm_mode == COMM_STATUS) {
-    for (int k = 0; k < n; k++) buf[m++] = status[list_[k]];
+    for (int k = 0; k < n; k++) buf[m++] = (double) status[list_[k]];
   } else if (comm_mode == COMM_VEC3) {
     for (int k = 0; k < n; k++) {
       const double *p = comm_vec[list_[k]];
@@ -1479,7 +1486,7 @@ void FixEPDIntegrate::unpack_forward_comm(int n, int first, double *buf)
   int m = 0;
   const int last = first + n;
   if (comm_mode == COMM_STATUS) {
-    for (int i = first; i < last; i++) status[i] = buf[m++];
+    for (int i = first; i < last; i++) status[i] = (unsigned char) buf[m++];
   } else if (comm_mode == COMM_VEC3) {
     for (int i = first; i < last; i++) {
       comm_vec[i][0] = buf[m++];

@@ -55,9 +55,13 @@ class FixEPDIntegrate : public Fix {
   int pack_reverse_comm(int, int, double *) override;
   void unpack_reverse_comm(int, int *, double *) override;
 
+  // Per-atom state of a step (the `status` bits): how its velocity is known (free: integrated
+  // here; frozen: deposited and fixed; prescribed: outside the group, its own v) and whether it
+  // has deposited.
+  enum StateFlag : unsigned char { STATE_FROZEN = 1, STATE_PRESCRIBED = 2, STATE_DEPOSITED = 4 };
+
  private:
   enum DepositMode { DEPOSIT_CONTACT, DEPOSIT_FREEZE };
-  enum Status { FREE = 0, FROZEN = 1, PRESCRIBED = 2 };    // how an atom's velocity is known
 
   // settings
   bool adapt;
@@ -86,7 +90,7 @@ class FixEPDIntegrate : public Fix {
 
   // per-atom scratch of the current step (local + ghost)
   int nmax_scratch;
-  double *status;            // Status (+ 4 if deposited), forward-communicated
+  unsigned char *status;     // StateFlag bits, forward-communicated
   double **resistance;       // self-resistance A: xx yy zz xy xz yz
   double **fext;             // explicit force + coupling to prescribed/frozen neighbours
   double **fheld;            // explicit force with the adhesion of touching contacts cancelled
