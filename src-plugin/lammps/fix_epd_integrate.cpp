@@ -854,19 +854,16 @@ void FixEPDIntegrate::setup(int /*vflag*/)
   assemble(atom->x, false);
 
   // Atoms starting within hmin of an electrode are deposited at once.
-  std::vector<double> events;
+  std::vector<DepositionEvent> events;
   const double now = update->atime + (update->ntimestep - update->atimestep) * update->dt;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i]) || deposit_time[i] >= 0.0) continue;
     for (const FixEPDField::Wall &w : field->wall_list()) {
       const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, atom->radius[i]);
       if (gap > deposit_gap || deposit_time[i] >= 0.0) continue;
-      deposit_time[i] = now;
-      touched[i] = -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1));
       if (deposit_mode == DEPOSIT_FREEZE)
         for (int d = 0; d < 3; d++) atom->v[i][d] = 0.0;
-      events.insert(events.end(), {now, (double) atom->tag[i], atom->radius[i], x[i][0], x[i][1],
-                                   x[i][2], touched[i]});
+      deposit(i, now, -1.0 - (2 * w.dim + (w.side > 0 ? 0 : 1)), nullptr, events);
     }
   }
   if (record_events(events) > 0) assemble(atom->x, false);
@@ -905,7 +902,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
   }
 
   const double t_start = update->atime + (update->ntimestep - 1 - update->atimestep) * dt;
-  std::vector<double> events;
+  std::vector<DepositionEvent> events;
   advance_lone(dt, t_start, events);
 
   for (int i = 0; i < nlocal; i++) {
@@ -991,16 +988,13 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
       }
     }
     if (first <= 1.0) {
-      deposit_time[i] = t_start + first * dt;
-      touched[i] = what;
       if (deposit_mode == DEPOSIT_FREEZE) {
         for (int d = 0; d < 3; d++) {    // frozen at the located position
           dxi[d] *= first;
           v[i][d] = 0.0;
         }
       }
-      events.insert(events.end(), {deposit_time[i], (double) tag[i], radius[i], x[i][0] + dxi[0],
-                                   x[i][1] + dxi[1], x[i][2] + dxi[2], what});
+      deposit(i, t_start + first * dt, what, dxi, events);
     }
   }
   if (deposit_mode == DEPOSIT_FREEZE) held_deposits(dt, t_start, events);
@@ -1023,7 +1017,7 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
 // With deposit freeze, held atoms that the step's contacts stopped at the electrode or at a
 // deposited atom (active if_held contacts) deposit there, at the end of the step (or at its
 // start if they touched already); the first such contact of an atom names what it touched.
-void FixEPDIntegrate::held_deposits(double dt, double t_start, std::vector<double> &events)
+void FixEPDIntegrate::held_deposits(double dt, double t_start, std::vector<DepositionEvent> &events)
 {
   double **x = atom->x;
   for (const epd::Contact &c : contacts) {
@@ -1039,11 +1033,8 @@ void FixEPDIntegrate::held_deposits(double dt, double t_start, std::vector<doubl
       gap0 = epd::pair_geometry(x[i], x[c.j], atom->radius[i], atom->radius[c.j]).gap;
       touched[i] = (double) atom->tag[c.j];
     }
-    deposit_time[i] = t_start + (gap0 > 1.5 * deposit_gap ? dt : 0.0);
     for (int d = 0; d < 3; d++) atom->v[i][d] = 0.0;
-    events.insert(events.end(),
-                  {deposit_time[i], (double) atom->tag[i], atom->radius[i], x[i][0] + disp[i][0],
-                   x[i][1] + disp[i][1], x[i][2] + disp[i][2], touched[i]});
+    deposit(i, t_start + (gap0 > 1.5 * deposit_gap ? dt : 0.0), touched[i], disp[i], events);
   }
 }
 
@@ -1056,7 +1047,7 @@ double FixEPDIntegrate::wall_coord(int dim, int side) const
 
 // Lone atoms over the step, each with sub-steps of its own: new velocity, displacement and,
 // where it reaches the electrode or the deposit, its deposition event.
-void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double> &events)
+void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<DepositionEvent> &events)
 {
   const int nlocal = atom->nlocal;
   double **x = atom->x;
@@ -1110,11 +1101,7 @@ void FixEPDIntegrate::advance_lone(double dt, double t_start, std::vector<double
       disp[i][d] = res.dx[d];
     }
     if (res.deposited && deposit_time[i] < 0.0) {
-      deposit_time[i] = t_start + res.event_time;
-      touched[i] = (double) res.touched;
-      events.insert(events.end(),
-                    {deposit_time[i], (double) atom->tag[i], radius[i], x[i][0] + disp[i][0],
-                     x[i][1] + disp[i][1], x[i][2] + disp[i][2], touched[i]});
+      deposit(i, t_start + res.event_time, (double) res.touched, disp[i], events);
     }
   }
   MPI_Allreduce(&count, &substeps_last, 1, MPI_LMP_BIGINT, MPI_SUM, world);
@@ -1281,31 +1268,44 @@ void FixEPDIntegrate::Host::sum(double *values, int count)
    deposition log: events gathered on rank 0, sorted by time then id, written and flushed
 ------------------------------------------------------------------------------------------------- */
 
-int FixEPDIntegrate::record_events(const std::vector<double> &events)
+// Atom i deposits at `time` on `what` (atom ID, or -1 - face), its centre then at x + dx.
+void FixEPDIntegrate::deposit(int i, double time, double what, const double *dx,
+                              std::vector<DepositionEvent> &events)
 {
-  int nlocal_values = (int) events.size();
+  deposit_time[i] = time;
+  touched[i] = what;
+  DepositionEvent e;
+  e.time = time;
+  e.id = atom->tag[i];
+  e.radius = atom->radius[i];
+  for (int d = 0; d < 3; d++) e.x[d] = atom->x[i][d] + (dx ? dx[d] : 0.0);
+  e.touched = (tagint) what;
+  events.push_back(e);
+}
+
+// The step's events of all ranks, written by rank 0 in the order of time (then ID).
+int FixEPDIntegrate::record_events(const std::vector<DepositionEvent> &events)
+{
+  const int size = (int) sizeof(DepositionEvent);
+  int nlocal_bytes = (int) events.size() * size;
   int ntotal = 0;
-  MPI_Allreduce(&nlocal_values, &ntotal, 1, MPI_INT, MPI_SUM, world);
+  MPI_Allreduce(&nlocal_bytes, &ntotal, 1, MPI_INT, MPI_SUM, world);
   if (ntotal == 0) return 0;
   std::vector<int> counts(comm->nprocs), displs(comm->nprocs, 0);
-  MPI_Gather(&nlocal_values, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
-  std::vector<double> all(comm->me == 0 ? ntotal : 0);
+  MPI_Gather(&nlocal_bytes, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, world);
+  std::vector<DepositionEvent> all(comm->me == 0 ? ntotal / size : 0);
   if (comm->me == 0)
     for (int p = 1; p < comm->nprocs; p++) displs[p] = displs[p - 1] + counts[p - 1];
-  MPI_Gatherv(events.data(), nlocal_values, MPI_DOUBLE, all.data(), counts.data(), displs.data(),
-              MPI_DOUBLE, 0, world);
-  const int nevents = ntotal / 7;
+  MPI_Gatherv(events.data(), nlocal_bytes, MPI_BYTE, all.data(), counts.data(), displs.data(),
+              MPI_BYTE, 0, world);
+  const int nevents = ntotal / size;
   if (comm->me != 0 || !log_fp) return nevents;
-  std::vector<int> order(nevents);
-  for (int k = 0; k < nevents; k++) order[k] = k;
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return all[7 * a] != all[7 * b] ? all[7 * a] < all[7 * b] : all[7 * a + 1] < all[7 * b + 1];
+  std::sort(all.begin(), all.end(), [](const DepositionEvent &a, const DepositionEvent &b) {
+    return a.time != b.time ? a.time < b.time : a.id < b.id;
   });
-  for (int k : order) {
-    const double *e = &all[7 * k];
-    utils::print(log_fp, "{:.17g} {} {:.17g} {:.17g} {:.17g} {:.17g} {}\n", e[0], (bigint) e[1],
-                 e[2], e[3], e[4], e[5], (bigint) e[6]);
-  }
+  for (const DepositionEvent &e : all)
+    utils::print(log_fp, "{:.17g} {} {:.17g} {:.17g} {:.17g} {:.17g} {}\n", e.time, e.id, e.radius,
+                 e.x[0], e.x[1], e.x[2], e.touched);
   fflush(log_fp);
   return nevents;
 }

@@ -168,8 +168,17 @@ class FixEPDIntegrate : public Fix {
   void find_near_pairs();
   void find_held();
   void find_lone();
-  void advance_lone(double dt, double t_start, std::vector<double> &events);
-  void held_deposits(double dt, double t_start, std::vector<double> &events);
+  // A deposition event: when, which atom, where its centre is, what it touched (an atom ID,
+  // or -1 - face for an electrode face xlo xhi ylo yhi zlo zhi).
+  struct DepositionEvent {
+    double time;
+    tagint id;
+    double radius;
+    double x[3];
+    tagint touched;
+  };
+  void advance_lone(double dt, double t_start, std::vector<DepositionEvent> &events);
+  void held_deposits(double dt, double t_start, std::vector<DepositionEvent> &events);
   double wall_coord(int dim, int side) const;
   void assemble(double **x, bool midpoint);
   void add_contacts(double **x, bool midpoint);
@@ -179,7 +188,9 @@ class FixEPDIntegrate : public Fix {
   void project_held_gaps(double dt);
   double step_limit(bool at_run_start);
   void choose_dt(bool at_run_start);
-  int record_events(const std::vector<double> &events);    // returns the global count
+  void deposit(int i, double time, double what, const double *dx,
+               std::vector<DepositionEvent> &events);
+  int record_events(const std::vector<DepositionEvent> &events);    // returns the global count
   void forward_vec3(double **vec);
   bool contact_partner(int i, int j) const;
   bool contact_holds(int i, int j, double gap) const;
