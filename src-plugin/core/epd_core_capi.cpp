@@ -26,6 +26,18 @@ static epd::SceneParameters scene_of(const epd_scene *s)
   return p;
 }
 
+// Layout check of the ctypes interface (tools/epd_tools/core.py): the version of these functions
+// signatures and the size of struct epd_scene.  Bump the version when a signature changes.
+int epd_capi_version()
+{
+  return 1;
+}
+
+int epd_scene_size()
+{
+  return static_cast<int>(sizeof(epd_scene));
+}
+
 double epd_vacuum_permittivity()
 {
   return epd::kVacuumPermittivity;

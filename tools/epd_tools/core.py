@@ -13,22 +13,26 @@ from pathlib import Path
 
 import numpy as np
 
+from . import scene as _scene
+
+CAPI_VERSION = 1                 # epd_capi_version() of src-plugin/core/epd_core_capi.cpp
+_PAPER = _scene.paper()
 _DOUBLE_P = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 
 
 @dataclasses.dataclass
 class Scene:
-    """Scene parameters (SI); defaults are the paper's section 2.3 settings."""
+    """Scene parameters (SI) as the core's struct epd_scene; defaults: inputs/paper_scene.toml."""
 
-    efield: float = 100.0           # |E|, V/m
-    zeta: float = 1e-3              # |zeta|, V
-    viscosity: float = 1e-3         # Pa s
-    rel_permittivity: float = 78.0
-    particle_density: float = 2500.0
-    fluid_density: float = 1000.0
-    hamaker: float = 5e-20          # J
-    gravity: float = 9.81           # m/s^2
-    temperature: float = 298.15     # K
+    efield: float = float(_PAPER["efield"])             # |E|, V/m
+    zeta: float = abs(float(_PAPER["zeta"]))            # |zeta|, V
+    viscosity: float = float(_PAPER["viscosity"])       # Pa s
+    rel_permittivity: float = float(_PAPER["permittivity"])
+    particle_density: float = float(_PAPER["rho_p"])
+    fluid_density: float = float(_PAPER["rho_f"])
+    hamaker: float = float(_PAPER["hamaker"])           # J
+    gravity: float = float(_PAPER["gravity"])           # m/s^2
+    temperature: float = float(_PAPER["temperature"])   # K
 
 
 class _CScene(ctypes.Structure):
@@ -51,6 +55,7 @@ def _core():
         if not path.is_file():
             raise RuntimeError(f"{path} not found: run tools/setup.sh to build the core")
         lib = ctypes.CDLL(str(path))
+        _check_layout(lib, path)
         scene_p = ctypes.POINTER(_CScene)
         for name in ("epd_vacuum_permittivity", "epd_default_gap_floor"):
             getattr(lib, name).restype = ctypes.c_double
@@ -71,6 +76,23 @@ def _core():
         lib.epd_wall_lubrication_ratio.argtypes = [_DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P]
         _lib = lib
     return _lib
+
+
+def _check_layout(lib, path: Path) -> None:
+    """The ctypes declarations below match the library: same interface version, same size of
+    struct epd_scene (a field added on one side only fails here, not as garbage numbers)."""
+    try:
+        version, size = lib.epd_capi_version, lib.epd_scene_size
+    except AttributeError:
+        raise RuntimeError(f"{path} has no epd_capi_version/epd_scene_size: an old build, run "
+                           "tools/setup.sh") from None
+    version.restype = size.restype = ctypes.c_int
+    version.argtypes = size.argtypes = []
+    if version() != CAPI_VERSION or size() != ctypes.sizeof(_CScene):
+        raise RuntimeError(f"{path}: C interface version {version()} with a {size()}-byte "
+                           f"struct epd_scene, epd_tools.core expects version {CAPI_VERSION} "
+                           f"and {ctypes.sizeof(_CScene)} bytes: rebuild (tools/setup.sh) or "
+                           "update core.py")
 
 
 def _c(scene: Scene):
@@ -142,3 +164,33 @@ def wall_lubrication_ratio(radius, gap) -> np.ndarray:
     out = np.empty_like(r)
     _core().epd_wall_lubrication_ratio(r, h, r.size, out)
     return out.reshape(shape)
+
+
+# ------------------------------------------------------------------------------------------
+# Derived from the core's functions (no formula of their own): times of an overdamped approach.
+
+def lubrication_length(ratio, h0, h, nodes: int = 64) -> np.ndarray:
+    """Integral of ratio(g) dg from g = h to h0 (arrays broadcast): the distance a lubrication
+    resistance (ratio = its value over the Stokes drag) adds to an overdamped approach.
+    Gauss-Legendre in ln g: exact to round-off for ratios like R/g."""
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    lo, hi = np.log(np.asarray(h, float))[..., None], np.log(np.asarray(h0, float))[..., None]
+    half = 0.5 * (hi - lo)
+    g = np.exp(half * x + 0.5 * (hi + lo))
+    return np.sum(w * g * ratio(g), axis=-1) * half[..., 0]
+
+
+def wall_approach_time(scene: Scene, radius, h0, h) -> np.ndarray:
+    """Overdamped approach to the electrode from gap h0 to h at v_inf, the resistance the drag
+    plus the electrode lubrication (Eq 19): integral of (1 + R/g) dg / v_inf."""
+    r = np.asarray(radius, float)[..., None]
+    extra = lubrication_length(lambda g: wall_lubrication_ratio(r, g), h0, h)
+    return (np.asarray(h0, float) - h + extra) / smoluchowski_speed(scene)
+
+
+def headon_approach_time(scene: Scene, radius, h0, h) -> np.ndarray:
+    """Overdamped approach of a sphere to an equal fixed sphere from gap h0 to h at v_inf, the
+    resistance the drag plus the pair lubrication (xi4 of Table 1)."""
+    r = np.asarray(radius, float)[..., None]
+    extra = lubrication_length(lambda g: force_ratios(scene, r, 0.0, g)[..., 3], h0, h)
+    return (np.asarray(h0, float) - h + extra) / smoluchowski_speed(scene)
