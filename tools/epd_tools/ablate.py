@@ -15,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analyze, core
-from .paper import add_var_option, run_paper_scene, var_arguments
+from . import core, deposition
+from .deplog import read_deposition_log
+from .dump import read_dump
+from .paper import add_progress_options, add_var_option, run_paper_scene, var_arguments
 
 VARIANTS = {
     "full model": [],
@@ -27,14 +29,14 @@ VARIANTS = {
 
 
 def summarize(cost: dict, nclasses: int, vinf: float) -> dict:
-    traj = analyze.read_dump(cost["dump"])
-    log = analyze.read_deposition_log(cost["deplog"])
-    dep = analyze.deposition_table(traj, log, float(traj.box[0, 0]), nclasses, vinf)
+    traj = read_dump(cost["dump"])
+    log = read_deposition_log(cost["deplog"])
+    dep = deposition.deposition_table(traj, log, float(traj.box[0, 0]), nclasses, vinf)
     isdep = np.isfinite(dep.time)
-    classes = analyze.class_table(dep, nclasses)
+    classes = deposition.class_table(dep, nclasses)
     return dict(n=int(dep.ids.size), deposited=int(isdep.sum()),
-                rho_time_radius=analyze.spearman(dep.radius[isdep], dep.time[isdep]),
-                rho_delay_radius=analyze.spearman(dep.radius[isdep], dep.delay[isdep]),
+                rho_time_radius=deposition.spearman(dep.radius[isdep], dep.time[isdep]),
+                rho_delay_radius=deposition.spearman(dep.radius[isdep], dep.delay[isdep]),
                 last=float(np.nanmax(dep.time)), classes=classes, steps=cost["steps"],
                 loop_time=cost["loop_time"])
 
@@ -47,7 +49,8 @@ def cmd_ablate(args: argparse.Namespace) -> int:
     for name, extra in VARIANTS.items():
         workdir = out / name.replace(" ", "_")
         print(f"epd ablate: {name} ...", flush=True)
-        cost = run_paper_scene(workdir, args.xfrac, 0, overrides + extra)
+        cost = run_paper_scene(workdir, args.xfrac, 0, overrides + extra, args.quiet,
+                               label=f"ablate: {name}")
         results[name] = summarize(cost, args.classes, vinf)
 
     edges = results["full model"]["classes"]
@@ -101,6 +104,7 @@ def register(subparsers) -> None:
     p.add_argument("--xfrac", type=float, default=0.05, help="adaptive step accuracy")
     p.add_argument("--classes", type=int, default=5, help="number of radius classes")
     add_var_option(p)
+    add_progress_options(p)
     p.set_defaults(func=cmd_ablate)
 
 

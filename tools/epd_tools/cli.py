@@ -9,66 +9,43 @@
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
+import importlib
 import sys
 from pathlib import Path
 
-import importlib
-
-from . import plugin
+from . import plugin, progress, runner
+from .runner import BIN, REPO
 
 # Subcommands living in modules of their own: each module has register(subparsers), which adds
 # its parser and sets `func`.
 MODULE_COMMANDS = ("plan", "analyze", "report", "ablate", "paper")
 
-REPO = Path(__file__).resolve().parents[2]
-BIN = Path(sys.executable).parent
-
-
-def run_deck(deck: Path, workdir: Path, nprocs: int = 1, extra: list[str] | None = None) -> int:
-    """Run `deck` with .venv/bin/lmp inside workdir; returns LAMMPS's exit code."""
-    deck = deck.resolve()
-    if not deck.is_file():
-        raise SystemExit(f"epd: no such input deck: {deck}")
-    workdir.mkdir(parents=True, exist_ok=True)
-    cmd = [str(BIN / "lmp"), "-in", str(deck), "-log", "log.lammps", *(extra or [])]
-    if nprocs > 1:
-        cmd = [str(BIN / "mpiexec"), "-n", str(nprocs), *cmd]
-    env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
-    return subprocess.call(cmd, cwd=workdir, env=env)
-
-
-def summarize_log(log: Path) -> str:
-    from lammps.formats import LogFile
-
-    runs = LogFile(str(log)).runs
-    if not runs:
-        return f"no thermo output in {log}"
-    last = runs[-1]
-    keys = list(last)
-    lines = [f"thermo of the last run in {log}:"]
-    for key in keys:
-        lines.append(f"  {key:>12s}: first {float(last[key][0]):.6g}  last {float(last[key][-1]):.6g}")
-    loop = [line for line in log.read_text().splitlines() if line.startswith("Loop time")]
-    if loop:
-        lines.append("  " + loop[-1])
-    return "\n".join(lines)
-
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    workdir = Path(args.workdir)
-    rc = run_deck(REPO / "inputs" / "in.demo", workdir)
-    if rc != 0:
-        print(f"epd demo: LAMMPS failed with exit code {rc}; see {workdir / 'log.lammps'}",
+    res = runner.run(REPO / "inputs" / "in.demo", Path(args.workdir), snapshot=False,
+                     screen=True)
+    if not res.ok:
+        print(f"epd demo: LAMMPS failed with exit code {res.rc}; see {res.log}",
               file=sys.stderr)
-        return rc
-    print(summarize_log(workdir / "log.lammps"))
+        return res.rc
+    print(res.summary())
     return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    return run_deck(Path(args.deck), Path(args.workdir), args.nprocs, args.lammps_args)
+    """LAMMPS's screen output goes to the terminal, or, on a terminal and without --quiet, a
+    progress bar follows the run (deposited particles, simulated time, steps, time left)."""
+    extra = [w for w in args.lammps_args if w != "--"]
+    deplog = Path(args.workdir) / args.deplog if args.deplog else None
+    bar = progress.Progress(f"epd run {Path(args.deck).name}", progress.wanted(args.quiet),
+                            deplog=deplog)
+    res = runner.run(Path(args.deck), Path(args.workdir), nprocs=args.nprocs, extra=extra,
+                     snapshot=False, screen=not args.quiet, progress=bar)
+    if bar.enabled and res.ok:
+        print(res.summary())
+    elif not res.ok and res.output:
+        print(res.output, file=sys.stderr, end="")
+    return res.rc
 
 
 def cmd_info(_args: argparse.Namespace) -> int:
@@ -92,6 +69,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("deck")
     p.add_argument("-n", "--nprocs", type=int, default=1, help="MPI ranks (mpiexec -n)")
     p.add_argument("--workdir", default=".", help="folder to run in")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="neither LAMMPS's screen output nor a progress bar")
+    p.add_argument("--deplog", metavar="FILE", help="deposition log (in the work folder) that "
+                   "the progress bar counts when the thermo has no f_integ column")
     p.add_argument("lammps_args", nargs=argparse.REMAINDER, help="further lmp arguments")
     p.set_defaults(func=cmd_run)
 

@@ -10,48 +10,42 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
-from . import analyze
-from .cli import REPO, run_deck
+from . import analyze, progress, runner
+from .deplog import read_deposition_log
+from .runner import REPO
 
 DECK = REPO / "inputs" / "in.paper_epd"
 
 
-def lammps_cost(log: Path) -> dict:
-    """Steps, simulated time and LAMMPS loop time of the last run in a log."""
-    from lammps.formats import LogFile
-
-    runs = LogFile(str(log)).runs
-    last = runs[-1]
-    loop = [line.split() for line in log.read_text().splitlines()
-            if line.startswith("Loop time of")]
-    # "Loop time of T on P procs for N steps with M atoms": the run may end (fix halt) between
-    # thermo outputs, so the step count comes from this line.
-    return dict(steps=int(loop[-1][8]) if loop else int(float(last["Step"][-1])),
-                thermo_time=float(last["Time"][-1]),
-                loop_time=float(loop[-1][3]) if loop else float("nan"))
-
-
-def run_paper_scene(workdir: Path, xfrac: float, ndump: int, extra: list[str]) -> dict:
-    """Run the deck into workdir (fresh deposition log); returns the cost and the file paths."""
+def run_paper_scene(workdir: Path, xfrac: float, ndump: int, extra: list[str],
+                    quiet: bool = False, label: str = "epd paper") -> dict:
+    """Run the deck into workdir (fresh deposition log), behind a progress bar unless quiet or
+    without a terminal; returns the cost and the file paths."""
     workdir.mkdir(parents=True, exist_ok=True)
     deplog = workdir / "deposition.log"
     deplog.unlink(missing_ok=True)    # fix epd/integrate appends
     variables = ["-var", "xfrac", repr(xfrac), "-var", "ndump", str(ndump),
                  "-var", "deplog", deplog.name, "-var", "dumpfile", "dump.paper_epd", *extra]
-    start = time.perf_counter()
-    rc = run_deck(DECK, workdir, extra=["-screen", "none", *variables])
-    wall = time.perf_counter() - start
-    if rc != 0:
-        raise SystemExit(f"epd paper: LAMMPS failed (exit {rc}); see {workdir / 'log.lammps'}")
-    cost = lammps_cost(workdir / "log.lammps")
-    times = analyze.read_deposition_log(deplog).time
-    cost.update(wall_time=wall, dump=workdir / "dump.paper_epd", deplog=deplog,
-                sim_time=float(times.max()) if times.size else cost["thermo_time"],
+    bar = progress.Progress(label, progress.wanted(quiet), deplog=deplog)
+    res = runner.run(DECK, workdir, extra=variables, progress=bar)
+    if not res.ok:
+        raise SystemExit(f"epd paper: LAMMPS failed (exit {res.rc}): {res.error_line()}; see "
+                         f"{res.log}")
+    loop, steps = res.loop()
+    th = res.thermo()
+    times = read_deposition_log(deplog).time
+    return dict(steps=int(steps) if steps == steps else int(th["Step"][-1]), loop_time=loop,
+                thermo_time=float(th["Time"][-1]), wall_time=res.wall_s,
+                dump=workdir / "dump.paper_epd", deplog=deplog,
+                sim_time=float(times.max()) if times.size else float(th["Time"][-1]),
                 ndeposited=int(times.size))
-    return cost
+
+
+def add_progress_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress bar (there is none without a terminal either)")
 
 
 def add_var_option(parser: argparse.ArgumentParser) -> None:
@@ -70,13 +64,13 @@ def cmd_paper(args: argparse.Namespace) -> int:
     workdir = Path(args.workdir)
     extra = var_arguments(args)
     print(f"epd paper: running {DECK.name} in {workdir} (xfrac {args.xfrac}) ...", flush=True)
-    cost = run_paper_scene(workdir, args.xfrac, args.ndump, extra)
+    cost = run_paper_scene(workdir, args.xfrac, args.ndump, extra, args.quiet)
     print(f"epd paper: {cost['ndeposited']} particles deposited in {cost['sim_time']:.6g} s "
           f"({cost['sim_time'] / 3600:.3g} h) of simulated time, {cost['steps']} steps, "
           f"LAMMPS loop time {cost['loop_time']:.3g} s, wall time {cost['wall_time']:.3g} s")
+    # the analysis's scene defaults are the deck's: inputs/paper_scene.toml
     rc = analyze.main([str(cost["dump"]), "--log", str(cost["deplog"]),
-                       "--out", str(workdir / "analysis"), "--efield", "100", "--zeta", "1e-3",
-                       "--viscosity", "1e-3", "--permittivity", "78"])
+                       "--out", str(workdir / "analysis")])
     if rc == 0:
         print(f"epd paper: plots and tables in {workdir / 'analysis'}")
     return rc
@@ -92,6 +86,7 @@ def register(subparsers) -> None:
                    help="accuracy of the adaptive step (default %(default)s)")
     p.add_argument("--ndump", type=int, default=500, help="dump interval in steps")
     add_var_option(p)
+    add_progress_options(p)
     p.set_defaults(func=cmd_paper)
 
 

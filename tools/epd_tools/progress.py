@@ -1,0 +1,110 @@
+"""A progress bar for a LAMMPS run (tqdm), fed by the log as LAMMPS writes it.
+
+Progress(label, ...) follows log.lammps: "Created N atoms" gives the total, each thermo row the
+step, the simulated time (the `Time` column) and the number deposited (the `f_integ` column of
+fix epd/integrate, or the lines of a deposition log).  The bar counts deposited particles (its
+remaining-time estimate is tqdm's, from the deposition rate); without a deposition count it
+counts steps.  It is off with quiet=True or when stderr is not a terminal.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from pathlib import Path
+
+_CREATED = re.compile(r"^Created (\d+) atoms", re.M)
+
+
+def wanted(quiet: bool) -> bool:
+    """Show progress bars: not --quiet, and stderr is a terminal."""
+    return not quiet and sys.stderr.isatty()
+
+
+class Progress:
+    def __init__(self, label: str, enabled: bool, deplog: Path | None = None,
+                 total: int | None = None, leave: bool = True):
+        self.label, self.enabled, self.leave = label, enabled, leave
+        self.deplog, self.total = deplog, total
+        self.bar = None
+        self._log = None
+        self._offset = 0
+        self._partial = ""
+        self._header: list[str] | None = None
+        self.step = self.time = None
+        self.deposited = 0
+        self._counted = False                     # the thermo has f_integ
+
+    def __bool__(self) -> bool:
+        return self.enabled
+
+    def follow(self, log: Path, start: float) -> None:
+        self._log, self._start = Path(log), start
+        if self.enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, desc=self.label, unit="dep", leave=self.leave,
+                            dynamic_ncols=True, file=sys.stderr)
+
+    def _read(self) -> None:
+        if self._log is None or not self._log.is_file():
+            return
+        with open(self._log, "r", errors="replace") as fh:
+            fh.seek(self._offset)
+            text = fh.read()
+            self._offset = fh.tell()
+        text, self._partial = self._partial + text, ""
+        lines = text.split("\n")
+        self._partial = lines.pop()               # an unfinished last line waits
+        for line in lines:
+            created = _CREATED.match(line)
+            if created and self.total is None:
+                self.total = int(created.group(1))
+            words = line.split()
+            if words[:1] == ["Step"]:
+                self._header = words
+            elif self._header and len(words) == len(self._header):
+                try:
+                    row = dict(zip(self._header, map(float, words)))
+                except ValueError:
+                    continue
+                self.step = int(row["Step"])
+                self.time = row.get("Time", self.time)
+                if "f_integ" in row:
+                    self.deposited, self._counted = int(row["f_integ"]), True
+            elif words[:2] == ["Loop", "time"]:
+                self._header = None
+        if self.deplog is not None and not self._counted and self.deplog.is_file():
+            with open(self.deplog, errors="replace") as fh:
+                events = sum(1 for ln in fh if ln.strip() and not ln.startswith("#"))
+            self.deposited = max(self.deposited, events)
+
+    def update(self) -> None:
+        self._read()
+        if not self.bar:
+            return
+        if self.total is not None and self.bar.total != self.total:
+            self.bar.total = self.total
+        self.bar.n = self.deposited
+        post = {}
+        if self.time is not None:
+            post["t"] = f"{self.time:.4g} s"
+        if self.step is not None:
+            post["steps"] = self.step
+        self.bar.set_postfix(post, refresh=False)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        self.update()
+        if self.bar:
+            self.bar.close()
+            self.bar = None
+
+
+def follow_file(log: Path, label: str = "lammps", **kw) -> Progress:
+    """A Progress that reads an existing log once (for tests and summaries)."""
+    p = Progress(label, False, **kw)
+    p.follow(log, time.perf_counter())
+    p.update()
+    return p
