@@ -23,11 +23,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from epd_tools import analyze, core
+from epd_tools import analyze, core, deplog, deposition, plots
+from epd_tools import dump as dumpmod
 from lammps_runner import read_dump, run_lammps
 
 COLUMNS = ["id", "type", "radius", "x", "y", "z", "vx", "vy", "vz", "f_dep"]
-PNG_SIZE = (640, 480)      # analyze.FIG_SIZE * analyze.DPI
+PNG_SIZE = (640, 480)      # plots.FIG_SIZE * plots.DPI
 
 
 # ------------------------------------------------------------------------------------------
@@ -289,7 +290,7 @@ def test_rank_correlation_with_ties():
     rng = np.random.default_rng(3)
     x = rng.integers(0, 6, 50).astype(float)        # many ties
     y = x + rng.integers(0, 4, 50)
-    ranks = analyze.rankdata(x)
+    ranks = deposition.rankdata(x)
     # average ranks of ties, built by hand
     expect = np.empty(50)
     for v in np.unique(x):
@@ -297,18 +298,18 @@ def test_rank_correlation_with_ties():
         count = np.sum(x == v)
         expect[x == v] = below + (count + 1) / 2
     np.testing.assert_array_equal(ranks, expect)
-    rx, ry = analyze.rankdata(x), analyze.rankdata(y)
+    rx, ry = deposition.rankdata(x), deposition.rankdata(y)
     pearson = np.sum((rx - rx.mean()) * (ry - ry.mean())) / math.sqrt(
         np.sum((rx - rx.mean()) ** 2) * np.sum((ry - ry.mean()) ** 2))
-    assert analyze.spearman(x, y) == pytest.approx(pearson, abs=1e-14)
+    assert deposition.spearman(x, y) == pytest.approx(pearson, abs=1e-14)
     z = rng.normal(size=30)
-    assert analyze.spearman(z, z ** 3) == pytest.approx(1.0)
-    assert analyze.spearman(z, -z) == pytest.approx(-1.0)
-    assert math.isnan(analyze.spearman([1, 2], [2, 1]))
-    assert math.isnan(analyze.spearman([1, 1, 1], [1, 2, 3]))
+    assert deposition.spearman(z, z ** 3) == pytest.approx(1.0)
+    assert deposition.spearman(z, -z) == pytest.approx(-1.0)
+    assert math.isnan(deposition.spearman([1, 2], [2, 1]))
+    assert math.isnan(deposition.spearman([1, 1, 1], [1, 2, 3]))
     stats = pytest.importorskip("scipy.stats")
-    assert analyze.spearman(x, y) == pytest.approx(stats.spearmanr(x, y)[0], abs=1e-12)
-    np.testing.assert_allclose(analyze.rankdata(y), stats.rankdata(y))
+    assert deposition.spearman(x, y) == pytest.approx(stats.spearmanr(x, y)[0], abs=1e-12)
+    np.testing.assert_allclose(deposition.rankdata(y), stats.rankdata(y))
 
 
 @pytest.mark.no_plugin
@@ -316,7 +317,7 @@ def test_sphere_slab_volumes_exact():
     R = 3e-6
     # one sphere at x = R: the slabs over [0, 2R] hold its whole volume
     edges = np.linspace(0.0, 2 * R, 7)
-    v = analyze.sphere_slab_volumes([R], [R], edges)[0]
+    v = deposition.sphere_slab_volumes([R], [R], edges)[0]
     assert v.sum() == pytest.approx(4 / 3 * np.pi * R ** 3, rel=1e-13)
     # each slab against a fine midpoint quadrature of pi (R^2 - (x - xc)^2)
     for k in range(6):
@@ -325,17 +326,17 @@ def test_sphere_slab_volumes_exact():
         quad = np.sum(np.pi * (R ** 2 - (mid - R) ** 2)) * (xs[1] - xs[0])
         assert v[k] == pytest.approx(quad, rel=1e-7)
     # spherical caps: a slab cutting the sphere at its centre holds half of it
-    half = analyze.sphere_slab_volumes([0.0], [R], [-5 * R, 0.0, 5 * R])[0]
+    half = deposition.sphere_slab_volumes([0.0], [R], [-5 * R, 0.0, 5 * R])[0]
     np.testing.assert_allclose(half, [2 / 3 * np.pi * R ** 3] * 2, rtol=1e-13)
     # slabs that miss the sphere are empty; many spheres, vectorised
     rng = np.random.default_rng(1)
     xc, r = rng.uniform(0, 1e-4, 200), rng.uniform(1e-6, 1e-5, 200)
     edges = np.linspace(-2e-5, 1.2e-4, 41)
-    vol = analyze.sphere_slab_volumes(xc, r, edges)
+    vol = deposition.sphere_slab_volumes(xc, r, edges)
     assert vol.shape == (200, 40)
     assert (vol >= 0).all()
     np.testing.assert_allclose(vol.sum(axis=1), 4 / 3 * np.pi * r ** 3, rtol=1e-11)
-    phi = analyze.packing_profile(xc, r, edges, area=1e-8)
+    phi = deposition.packing_profile(xc, r, edges, area=1e-8)
     assert np.sum(phi * np.diff(edges)) * 1e-8 == pytest.approx(np.sum(4 / 3 * np.pi * r ** 3))
 
 
@@ -383,7 +384,7 @@ def test_positions_unscaled_si_with_box_origin(tmp_path, convention):
     dump = tmp_path / "d.lammpstrj"
     write_dump(dump, [(0, 0.0, data), (5, 2.5e-3, data)], columns=cols,
                box=[tuple(b) for b in box])
-    traj = analyze.read_dump(dump)
+    traj = dumpmod.read_dump(dump)
     order = np.argsort(ids)
     np.testing.assert_array_equal(traj.ids, np.arange(1, n + 1))
     # MDAnalysis keeps x - xlo in float32: absolute error ~ 6e-8 of the box length
@@ -400,7 +401,7 @@ def test_frame_times_from_dt_without_time_item(tmp_path):
     data = np.array([[1, 1, 1e-6, 5e-4, 5e-4, 5e-4, 0, 0, 0, -1]])
     dump = tmp_path / "d.dump"
     write_dump(dump, [(0, 0, data), (100, 0, data), (250, 0, data)], time_item=False)
-    traj = analyze.read_dump(dump, dt=1e-6)
+    traj = dumpmod.read_dump(dump, dt=1e-6)
     np.testing.assert_allclose(traj.times, [0, 1e-4, 2.5e-4])
     assert "dt" in traj.time_source
 
@@ -414,18 +415,18 @@ def test_deposition_log_runs_appended(tmp_path, capsys):
     cont = "3.5 3 3e-6 3e-6 0 0 -1\n"
     log = tmp_path / "restart.log"
     log.write_text(head + first + head + cont)
-    dl = analyze.read_deposition_log(log)
+    dl = deplog.read_deposition_log(log)
     np.testing.assert_array_equal(dl.id, [1, 2, 3])
     assert "warning" not in capsys.readouterr().err
     rerun = tmp_path / "rerun.log"
     rerun.write_text(head + first + head + "1.25 1 1e-6 1e-6 0 0 -1\n")
-    dl = analyze.read_deposition_log(rerun)
+    dl = deplog.read_deposition_log(rerun)
     np.testing.assert_array_equal(dl.id, [1])
     np.testing.assert_array_equal(dl.time, [1.25])
     assert "using the last one" in capsys.readouterr().err
     empty = tmp_path / "empty.log"
     empty.write_text(head)
-    assert analyze.read_deposition_log(empty).time.size == 0
+    assert deplog.read_deposition_log(empty).time.size == 0
 
 
 # ------------------------------------------------------------------------------------------
@@ -652,7 +653,7 @@ def test_end_to_end_lammps_deposition(workdir, capsys):
     assert "times from Step/Time of the thermo log" in capsys.readouterr().out
     blocks = (workdir / "dump.epd").read_text().split("ITEM: TIME\n")[1:]
     step_time = {int(b.split("\n")[2]): float(b.split("\n")[0]) for b in blocks}
-    notime = analyze.read_dump(workdir / "dump.notime")
+    notime = dumpmod.read_dump(workdir / "dump.notime")
     assert notime.time_column == "f_int" and notime.steps.size >= 10
     np.testing.assert_allclose(notime.times, [step_time[int(st)] for st in notime.steps],
                                rtol=1e-12)

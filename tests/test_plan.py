@@ -320,12 +320,14 @@ def test_config_files(tmp_path):
     assert p["scene"]["gravity_axis"] == "-x" and len(p["force_ratios"]["entries"]) == 24
     p = make(["--config", str(toml), "--viscosity", "1e-3"])      # the command line wins
     assert p["v_inf"] == pytest.approx(V_INF, rel=1e-12)
-    yaml = tmp_path / "scene.yaml"
-    yaml.write_text("# a scene\nefield: 200   # V/m\ngaps: [1e-9, 1e-8]\ndebye_lengths:\n"
-                    "  - 1e-9\nzeta10: true\n")
-    p = make(["--config", str(yaml)])
+    other = tmp_path / "other.toml"
+    other.write_text("# a scene\nefield = 200   # V/m\ngaps = [1e-9, 1e-8]\n"
+                     "debye_lengths = [1e-9]\nzeta10 = true\n")
+    p = make(["--config", str(other)])
     assert p["v_inf"] == pytest.approx(20 * V_INF, rel=1e-12)
     assert p["force_ratios"]["combinations"] == 3 * 1 * 2
+    # the paper's scene file is a config file, and gives the defaults
+    assert make(["--config", str(REPO / "inputs" / "paper_scene.toml")]) == make([])
 
 
 @pytest.mark.no_plugin
