@@ -10,6 +10,7 @@ counts steps.  It is off with quiet=True or when stderr is not a terminal.
 from __future__ import annotations
 
 import re
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -44,8 +45,11 @@ class Progress:
         if self.enabled:
             from tqdm import tqdm
 
+            # a terminal of unknown size (0 x 0, e.g. under `script`) counts as 100 x 20: tqdm
+            # hides every bar below the terminal's last row
+            size = shutil.get_terminal_size((100, 20))
             self.bar = tqdm(total=self.total, desc=self.label, unit="dep", leave=self.leave,
-                            dynamic_ncols=True, file=sys.stderr)
+                            ncols=size.columns, nrows=size.lines, file=sys.stderr)
 
     def _read(self) -> None:
         if self._log is None or not self._log.is_file():
@@ -82,7 +86,7 @@ class Progress:
 
     def update(self) -> None:
         self._read()
-        if not self.bar:
+        if self.bar is None:
             return
         if self.total is not None and self.bar.total != self.total:
             self.bar.total = self.total
@@ -97,7 +101,7 @@ class Progress:
 
     def close(self) -> None:
         self.update()
-        if self.bar:
+        if self.bar is not None:
             self.bar.close()
             self.bar = None
 
