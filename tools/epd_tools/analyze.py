@@ -51,19 +51,14 @@ from .deplog import read_deposition_log
 from .deposition import (Deposition, class_table, deposition_history, deposition_table,
                          packing_profile, spearman)
 from .dump import Trajectory, read_dump
+from . import render, structure
+from .analyze_io import write_csv
 from .errors import AnalyzeError, warn as _warn
 from .plots import plot_history, plot_profile, plot_snapshot, plot_velocity
 
 FACE_NAMES = {-1: "xlo", -2: "xhi", -3: "ylo", -4: "yhi", -5: "zlo", -6: "zhi"}
 PAPER = _scene.paper()
 
-
-def _write_csv(path: Path, header: list[str], rows, fmt: list[str]) -> None:
-    with open(path, "w") as out:
-        out.write(",".join(header) + "\n")
-        for row in rows:
-            out.write(",".join("" if (isinstance(v, float) and not np.isfinite(v)) else f % v
-                               for f, v in zip(fmt, row)) + "\n")
 
 # ------------------------------------------------------------------------------------------
 # the command
@@ -194,7 +189,7 @@ def analyze(args) -> str:
     rows = [(int(i), r, x0, t, int(o), int(c), int(tc), d) for i, r, x0, t, o, c, tc, d in
             zip(dep.ids, dep.radius, dep.x0, dep.time, dep.order, dep.size_class, dep.touched,
                 dep.delay)]
-    _write_csv(out / "deposition.csv",
+    write_csv(out / "deposition.csv",
                ["id", "radius_m", "x0_m", "deposition_time_s", "order", "size_class", "touched",
                 "delay_s"], rows, ["%d", "%.17g", "%.7g", "%.17g", "%d", "%d", "%d", "%.7g"])
     written.append("deposition.csv")
@@ -204,7 +199,7 @@ def analyze(args) -> str:
     rho_x = spearman(dep.x0[isdep], dep.time[isdep])
     rho_d = spearman(dep.radius[isdep], dep.delay[isdep])
     ndep = int(isdep.sum())
-    _write_csv(out / "correlation.csv", ["quantity", "versus", "spearman", "n"],
+    write_csv(out / "correlation.csv", ["quantity", "versus", "spearman", "n"],
                [("deposition_time", "radius", rho_r, ndep), ("deposition_time", "x0", rho_x, ndep),
                 ("delay", "radius", rho_d, int(np.isfinite(dep.delay[isdep]).sum()))],
                ["%s", "%s", "%.6f", "%d"])
@@ -212,7 +207,7 @@ def analyze(args) -> str:
 
     # size classes
     table = class_table(dep, nclasses)
-    _write_csv(out / "size_classes.csv",
+    write_csv(out / "size_classes.csv",
                ["size_class", "r_lo_m", "r_hi_m", "n", "n_deposited", "mean_deposition_time_s",
                 "mean_order", "mean_delay_s"],
                [tuple(row.values()) for row in table],
@@ -221,7 +216,7 @@ def analyze(args) -> str:
 
     # number deposited and thickness vs time
     t_hist, n_hist, thick = deposition_history(dep, electrode)
-    _write_csv(out / "deposited_vs_time.csv", ["time_s", "n_deposited", "thickness_m"],
+    write_csv(out / "deposited_vs_time.csv", ["time_s", "n_deposited", "thickness_m"],
                zip(t_hist, n_hist, thick), ["%.17g", "%d", "%.10g"])
     plot_history(out / "deposited_vs_time.png", t_hist, n_hist, thick, n, float(traj.times[-1]))
     written += ["deposited_vs_time.csv", "deposited_vs_time.png"]
@@ -242,7 +237,7 @@ def analyze(args) -> str:
         vol = float(np.sum(4.0 / 3.0 * np.pi * rf ** 3))
         phi_mean = vol / (area * (thick_final - low))
         mid = 0.5 * (edges[1:] + edges[:-1])
-        _write_csv(out / "packing_profile.csv",
+        write_csv(out / "packing_profile.csv",
                    ["x_lo_m", "x_hi_m", "x_mid_m", "distance_from_electrode_m", "phi"],
                    zip(edges[:-1], edges[1:], mid, mid - electrode, phi),
                    ["%.10g", "%.10g", "%.10g", "%.10g", "%.8g"])
@@ -279,7 +274,7 @@ def analyze(args) -> str:
         tau0 = _tau0(scene, dep.radius[kk])
         rows = [(t, int(dep.ids[k]), dep.radius[k], traj.velocities[f, k, 0], vnorm[f, j])
                 for f, t in enumerate(traj.times) for j, k in enumerate(kk)]
-        _write_csv(out / "velocity.csv", ["time_s", "id", "radius_m", "vx_m_s", "v_over_vinf"],
+        write_csv(out / "velocity.csv", ["time_s", "id", "radius_m", "vx_m_s", "v_over_vinf"],
                    rows, ["%.17g", "%d", "%.10g", "%.8g", "%.8g"])
         plot_velocity(out / "velocity.png", traj.times, vnorm, [int(dep.ids[k]) for k in kk],
                       dep.radius[kk], tau0)
@@ -305,10 +300,21 @@ def analyze(args) -> str:
                       traj.box, electrode, rrange)
         snap_rows.append((k, treq, f, int(traj.steps[f]), tf, int(deposited.sum()), name))
         written.append(name)
-    _write_csv(out / "snapshots.csv",
+    write_csv(out / "snapshots.csv",
                ["index", "requested_time_s", "frame", "step", "frame_time_s", "n_deposited",
                 "file"], snap_rows, ["%d", "%.10g", "%d", "%d", "%.17g", "%d", "%s"])
     written.append("snapshots.csv")
+
+    # deposit structure (freud) and 3D pictures (OVITO)
+    struct_line = "no deposited particle"
+    if ndep:
+        files, struct_line = structure.write(out, dep.ids[isdep], dep.xdep[isdep], rf, traj.box, electrode,
+                                             args.contact_gap)
+        written += files
+    render_line = "not asked for (--no-3d)"
+    if not args.no_3d:
+        files, render_line = render.write(out, traj, dep)
+        written += files
 
     # summary
     L = []
@@ -353,6 +359,8 @@ def analyze(args) -> str:
         L.append(f"  velocity plot for ids {','.join(map(str, chosen))}")
     L.append("  snapshots: " + ", ".join(f"{r[6]} (t = {r[4]:.4g} s, {r[5]} deposited)"
                                           for r in snap_rows))
+    L.append(f"  deposit structure: {struct_line}")
+    L.append(f"  3D pictures: {render_line}")
     L.append(f"  outputs in {out}: {' '.join(written)} summary.txt")
     text = "\n".join(L)
     (out / "summary.txt").write_text(text + "\n")
@@ -404,6 +412,11 @@ def register(subparsers) -> None:
     p.add_argument("--classes", type=int, default=5, help="number of radius classes (default 5)")
     p.add_argument("--slabs", type=int, default=50,
                    help="number of slabs of the packing profile (default 50)")
+    p.add_argument("--contact-gap", type=float, default=1e-8, metavar="H",
+                   help="largest surface gap of a contact for the coordination numbers (m; "
+                   "default %(default)g: the deposit holds contacts at hmin)")
+    p.add_argument("--no-3d", action="store_true",
+                   help="no 3D pictures and movie (OVITO)")
     p.add_argument("--time-column", help="dump column with the deposition time "
                    "(default: the only f_NAME column)")
     p.add_argument("--dt", type=float, help="time step, when the dump has no ITEM: TIME")

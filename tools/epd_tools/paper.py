@@ -84,7 +84,8 @@ def register(subparsers) -> None:
     p.add_argument("--workdir", default="runs/paper", help="folder of the run (default %(default)s)")
     p.add_argument("--xfrac", type=float, default=0.05,
                    help="accuracy of the adaptive step (default %(default)s)")
-    p.add_argument("--ndump", type=int, default=500, help="dump interval in steps")
+    p.add_argument("--ndump", type=int, default=100,
+                   help="dump interval in steps (the frames of the movie and the snapshots)")
     add_var_option(p)
     add_progress_options(p)
     p.set_defaults(func=cmd_paper)
