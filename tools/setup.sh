@@ -36,3 +36,8 @@ cmake -S . -B build -G Ninja -DCMAKE_MAKE_PROGRAM="$repo/.venv/bin/ninja" \
 cmake --build build >>"$log" 2>&1 || { tail -50 "$log" >&2; exit 1; }
 mv "$log" build/setup.log
 echo "setup: $(ls build/epdplugin.so) built; .venv/bin/lmp loads it via the lammps.plugins entry point"
+# OVITO's renderer (the 3D pictures of `epd analyze`) needs a Vulkan loader, even in software.
+missing=$(.venv/bin/python -c 'from epd_tools import render; print(render.unavailable() or "")')
+if [ -n "$missing" ]; then
+  echo "setup: 3D pictures unavailable: $missing (epd analyze writes everything else)" >&2
+fi

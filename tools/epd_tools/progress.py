@@ -2,7 +2,7 @@
 
 Progress(label, ...) follows log.lammps: "Created N atoms" gives the total, each thermo row the
 step, the simulated time (the `Time` column) and the number deposited (the `f_integ` column of
-fix epd/integrate, or the lines of a deposition log).  The bar counts deposited particles (its
+fix epd/integrate, or the atoms of the deposition log, which has every event at once).  The bar counts deposited particles (its
 remaining-time estimate is tqdm's, from the deposition rate); without a deposition count it
 counts steps.  It is off with quiet=True or when stderr is not a terminal.
 """
@@ -35,7 +35,6 @@ class Progress:
         self._header: list[str] | None = None
         self.step = self.time = None
         self.deposited = 0
-        self._counted = False                     # the thermo has f_integ
 
     def __bool__(self) -> bool:
         return self.enabled
@@ -76,13 +75,15 @@ class Progress:
                 self.step = int(row["Step"])
                 self.time = row.get("Time", self.time)
                 if "f_integ" in row:
-                    self.deposited, self._counted = int(row["f_integ"]), True
+                    self.deposited = max(self.deposited, int(row["f_integ"]))
             elif words[:2] == ["Loop", "time"]:
                 self._header = None
-        if self.deplog is not None and not self._counted and self.deplog.is_file():
+        if self.deplog is not None and self.deplog.is_file():
+            # the log has every event at once; the thermo only every nthermo steps
             with open(self.deplog, errors="replace") as fh:
-                events = sum(1 for ln in fh if ln.strip() and not ln.startswith("#"))
-            self.deposited = max(self.deposited, events)
+                ids = {ln.split()[1] for ln in fh if ln.strip() and not ln.startswith("#")
+                       and len(ln.split()) == 7}
+            self.deposited = max(self.deposited, len(ids))
 
     def update(self) -> None:
         self._read()

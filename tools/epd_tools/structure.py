@@ -59,7 +59,10 @@ def analyse(xyz, radius, box, electrode: float, contact_gap: float,
         nlist = freud.locality.AABBQuery(fbox, pts).query(
             pts, dict(r_max=reach, exclude_ii=True)).toNeighborList()
         i, j = nlist.query_point_indices, nlist.point_indices
-        gap = nlist.distances - radius[i] - radius[j]
+        # freud finds the pairs (in single precision); their gaps in double precision
+        d = xyz[j] - xyz[i]
+        d[:, 1:] -= lengths[1:] * np.round(d[:, 1:] / lengths[1:])     # periodic y, z
+        gap = np.linalg.norm(d, axis=1) - radius[i] - radius[j]
         keep = (gap <= contact_gap) & (i < j)
         pairs, gaps = np.column_stack([i[keep], j[keep]]), gap[keep]
     else:
