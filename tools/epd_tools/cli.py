@@ -1,7 +1,8 @@
 """`epd`: the project's command line.
 
   epd demo [--workdir DIR]      run inputs/in.demo and print a summary
-  epd run DECK [-n N] [-- ...]  run any deck with the project's LAMMPS (and mpiexec for -n > 1)
+  epd run DECK [-n N] [-q] [-- ...]  run any deck with the project's LAMMPS (mpiexec for -n > 1;
+                                a progress bar on a terminal, LAMMPS's screen output otherwise)
   epd info                      where the plugin, the LAMMPS binary and the decks are
   epd plan | analyze | report | ablate ...   see `epd COMMAND --help`
 """
@@ -36,7 +37,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """LAMMPS's screen output goes to the terminal, or, on a terminal and without --quiet, a
     progress bar follows the run (deposited particles, simulated time, steps, time left)."""
     extra = [w for w in args.lammps_args if w != "--"]
-    deplog = Path(args.workdir) / args.deplog if args.deplog else None
+    deplog = Path(args.workdir) / args.deplog
     bar = progress.Progress(f"epd run {Path(args.deck).name}", progress.wanted(args.quiet),
                             deplog=deplog)
     res = runner.run(Path(args.deck), Path(args.workdir), nprocs=args.nprocs, extra=extra,
@@ -71,8 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workdir", default=".", help="folder to run in")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="neither LAMMPS's screen output nor a progress bar")
-    p.add_argument("--deplog", metavar="FILE", help="deposition log (in the work folder) that "
-                   "the progress bar counts when the thermo has no f_integ column")
+    p.add_argument("--deplog", metavar="FILE", default="deposition.log",
+                   help="deposition log (in the work folder) whose last run the progress bar "
+                   "counts (default %(default)s)")
     p.add_argument("lammps_args", nargs=argparse.REMAINDER, help="further lmp arguments")
     p.set_defaults(func=cmd_run)
 

@@ -80,9 +80,15 @@ class Progress:
                 self._header = None
         if self.deplog is not None and self.deplog.is_file():
             # the log has every event at once; the thermo only every nthermo steps
+            # (of its last run: fix epd/integrate appends a "#" header and the run's events)
+            ids = set()
             with open(self.deplog, errors="replace") as fh:
-                ids = {ln.split()[1] for ln in fh if ln.strip() and not ln.startswith("#")
-                       and len(ln.split()) == 7}
+                for line in fh:
+                    words = line.split()
+                    if line.startswith("#"):
+                        ids = set()
+                    elif len(words) == 7:
+                        ids.add(words[1])
             self.deposited = max(self.deposited, len(ids))
 
     def update(self) -> None:

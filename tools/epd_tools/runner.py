@@ -153,7 +153,8 @@ def run(deck: Path | str, workdir: Path, variables=(), *, nprocs: int = 1,
            *(extra or [])]
     if nprocs > 1:
         cmd = [str(BIN / "mpiexec"), "-n", str(nprocs), *cmd]
-    (workdir / "command.txt").write_text(" ".join(cmd) + "\n")
+    if snapshot:                   # a work folder of the tools' own: keep the command there
+        (workdir / "command.txt").write_text(" ".join(cmd) + "\n")
     log = workdir / "log.lammps"
     env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
     start = time.perf_counter()
