@@ -30,6 +30,13 @@ Outputs in DIR (default: DUMP's folder/analysis)
                           1 - exp(-t/tau0) (Fig 3 of the paper)
   snapshots_NN.png        x-y projection of the box at chosen times, circles of the true radii
                           coloured by radius, electrode on the left (Fig 2 a-d); snapshots.csv
+  coordination.csv/.png   per deposited sphere: contacts with other deposited spheres (surface
+                          gap <= --contact-gap), touches the electrode; histogram (freud)
+  rdf.csv/.png            g(r) and n(r) of the deposited centres (freud)
+  deposit_3d_radius.png, deposit_3d_time.png, deposition_3d.gif
+                          rendered spheres coloured by radius / deposition time, and a movie of
+                          the dump frames (OVITO, headless; --no-3d: none; without a renderer a
+                          warning says why and everything else is written)
   summary.txt             the printed summary
 
 Bad input (missing file, dump without a radius column, empty dump, ...) gives one message
