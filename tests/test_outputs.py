@@ -111,6 +111,8 @@ def test_contacts_coordination_and_electrode_of_a_known_cluster():
     assert st.coordination.tolist() == [1, 2, 2, 1, 0]
     assert st.electrode.tolist() == [True, True, True, False, True]
     assert np.all(np.isfinite(st.rdf)) and st.n_r[-1] > 0
+    assert st.thickness == pytest.approx(4 * r + 2 * h)
+    assert st.slab_rdf()[0] == pytest.approx(1 - st.r[0] / (2 * st.thickness))
 
 
 def test_structure_files_of_a_run(small_run):

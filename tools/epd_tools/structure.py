@@ -23,6 +23,13 @@ class Structure:
     r: np.ndarray                 # bin centres of g(r)
     rdf: np.ndarray               # g(r)
     n_r: np.ndarray               # cumulative number of neighbours within r
+    thickness: float              # of the deposit's slab (electrode to the highest top)
+
+    def slab_rdf(self) -> np.ndarray:
+        """g(r) of uncorrelated points in the slab: the part of a shell of radius r about a
+        point of the slab that lies in the slab, averaged over the slab."""
+        t = self.thickness
+        return np.where(self.r < t, 1.0 - self.r / (2.0 * t), t / (2.0 * np.maximum(self.r, t)))
 
 
 def _freud_system(xyz, box, reach: float):
@@ -43,7 +50,8 @@ def analyse(xyz, radius, box, electrode: float, contact_gap: float,
             bins: int = 100) -> Structure:
     """Contacts, coordination and g(r) of the deposited spheres at xyz (n, 3) with radii (n,).
     g(r) is normalised by the density of the deposit (its slab from the electrode to the top
-    of the highest sphere): it tends to 1 - r/(2 T) beyond the spheres' size, T the thickness."""
+    of the highest sphere, thickness T), so that uncorrelated centres would give
+    Structure.slab_rdf(): 1 - r/(2T) for r < T, T/(2r) beyond."""
     import freud
 
     xyz, radius, box = np.asarray(xyz, float), np.asarray(radius, float), np.asarray(box, float)
@@ -78,7 +86,7 @@ def analyse(xyz, radius, box, electrode: float, contact_gap: float,
         r = np.linspace(0.5, bins - 0.5, bins) * r_max / bins
         g, nr = np.zeros(bins), np.zeros(bins)
     return Structure(coordination, touches, pairs, gaps, np.asarray(r), np.asarray(g),
-                     np.asarray(nr))
+                     np.asarray(nr), float(dbox[0, 1] - dbox[0, 0]))
 
 
 def plot_coordination(path, st: Structure) -> None:
@@ -88,8 +96,8 @@ def plot_coordination(path, st: Structure) -> None:
     ax = fig.add_subplot(111)
     z = st.coordination
     edges = np.arange(-0.5, (z.max() if z.size else 0) + 1.5)
-    ax.hist(z[st.electrode], bins=edges, alpha=0.6, label="touching the electrode")
-    ax.hist(z[~st.electrode], bins=edges, alpha=0.6, label="on the deposit only")
+    ax.hist([z[st.electrode], z[~st.electrode]], bins=edges, stacked=True,
+            label=["touching the electrode", "on the deposit only"], color=["C0", "C1"])
     ax.set_xlabel("contacts with other deposited spheres")
     ax.set_ylabel("number of spheres")
     ax.set_title(f"Coordination of the deposit: mean {z.mean() if z.size else 0:.3g}")
@@ -104,7 +112,9 @@ def plot_rdf(path, st: Structure) -> None:
     plt, fig = figure()
     ax = fig.add_subplot(111)
     ax.plot(st.r * 1e6, st.rdf, color="C0")
-    ax.axhline(1.0, color="0.6", lw=0.8)
+    ax.plot(st.r * 1e6, st.slab_rdf(), "--", color="0.5",
+            label=f"uncorrelated centres in the deposit's slab (T = {st.thickness * 1e6:.3g} um)")
+    ax.legend(fontsize=8)
     ax.set_xlabel("centre distance r (um)")
     ax.set_ylabel("g(r)")
     ax.set_title("Radial distribution of the deposited centres (freud)")
