@@ -5,6 +5,7 @@
 #include "update.h"
 #include "utils.h"
 
+#include <cmath>
 #include <cstring>
 #include <mpi.h>
 
@@ -49,4 +50,74 @@ std::vector<double> EPD::max_radius_per_type(LAMMPS *lmp)
     local[atom->type[i]] = std::max(local[atom->type[i]], atom->radius[i]);
   MPI_Allreduce(local.data(), global.data(), atom->ntypes + 1, MPI_DOUBLE, MPI_MAX, lmp->world);
   return global;
+}
+
+std::string EPD::particle_error(const std::string &style, tagint tag, double radius, double mass,
+                                epd::ParticleDefect defect)
+{
+  switch (defect) {
+    case epd::ParticleDefect::RadiusNotPositive:
+      return fmt::format("{}: atom {} has radius {} <= 0: a point particle, but the EPD model "
+                         "needs extended particles (set its diameter > 0)",
+                         style, tag, radius);
+    case epd::ParticleDefect::RadiusNotFinite:
+      return fmt::format("{}: atom {} has radius {}, not a finite number", style, tag, radius);
+    case epd::ParticleDefect::MassNotPositiveFinite:
+      return fmt::format("{}: atom {} has mass {}, not a finite number > 0", style, tag, mass);
+    default:
+      return fmt::format("{}: atom {} is valid", style, tag);
+  }
+}
+
+void EPD::require_extended_particles(LAMMPS *lmp, const std::string &style,
+                                     const std::function<bool(int)> &select)
+{
+  Atom *atom = lmp->atom;
+  // The bad atom of lowest ID on this rank, then over all ranks; its owner sends its data.
+  double mine = HUGE_VAL;
+  int owner = -1;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!select(i) ||
+        epd::particle_defect(atom->radius[i], atom->rmass[i]) == epd::ParticleDefect::None)
+      continue;
+    if ((double) atom->tag[i] < mine) {
+      mine = (double) atom->tag[i];
+      owner = i;
+    }
+  }
+  double first = HUGE_VAL;
+  MPI_Allreduce(&mine, &first, 1, MPI_DOUBLE, MPI_MIN, lmp->world);
+  if (first == HUGE_VAL) return;
+  double data[2] = {0.0, 0.0}, all[2];
+  if (owner >= 0 && mine == first) {
+    data[0] = atom->radius[owner];
+    data[1] = atom->rmass[owner];
+  }
+  MPI_Allreduce(data, all, 2, MPI_DOUBLE, MPI_SUM, lmp->world);
+  lmp->error->all(FLERR, particle_error(style, (tagint) first, all[0], all[1],
+                                        epd::particle_defect(all[0], all[1])));
+}
+
+void EPD::max_radius_and_mass(LAMMPS *lmp, const std::function<bool(int)> &select, double &rmax,
+                              double &mmax)
+{
+  Atom *atom = lmp->atom;
+  double local[2] = {0.0, 0.0}, global[2];
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!select(i)) continue;
+    local[0] = std::max(local[0], atom->radius[i]);
+    local[1] = std::max(local[1], atom->rmass[i]);
+  }
+  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, lmp->world);
+  rmax = global[0];
+  mmax = global[1];
+}
+
+void EPD::require_within_limit(LAMMPS *lmp, const std::string &style, const std::string &what,
+                               double bound, double limit, const std::string &unit,
+                               const std::string &cause)
+{
+  if (epd::within_limit(bound, limit)) return;
+  lmp->error->all(FLERR, "{}: {} reaches {} {} ({}), above the limit {} {}", style, what, bound,
+                  unit, cause, limit, unit);
 }

@@ -4,8 +4,10 @@
 #ifndef LMP_EPD_LAMMPS_COMMON_H
 #define LMP_EPD_LAMMPS_COMMON_H
 
+#include "epd_checks.h"
 #include "pointers.h"
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,6 +29,25 @@ namespace EPD {
 
   // Largest radius of each atom type over all ranks (index 1..ntypes; 0 where a type has no atoms).
   std::vector<double> max_radius_per_type(LAMMPS *lmp);
+
+  // The message naming an atom that the model cannot take (see epd::particle_defect).
+  std::string particle_error(const std::string &style, tagint tag, double radius, double mass,
+                             epd::ParticleDefect defect);
+
+  // Errors on all ranks, naming the atom of lowest ID, unless every local atom i with select(i)
+  // has a radius and mass the model can take.
+  void require_extended_particles(LAMMPS *lmp, const std::string &style,
+                                  const std::function<bool(int)> &select);
+
+  // Largest radius and per-atom mass over the local atoms with select(i), on all ranks.
+  void max_radius_and_mass(LAMMPS *lmp, const std::function<bool(int)> &select, double &rmax,
+                           double &mmax);
+
+  // Errors unless |bound| <= limit (NaN included), stating the limit: "{style}: {what} reaches
+  // {bound} {unit} ({cause}), above the limit {limit} {unit}".
+  void require_within_limit(LAMMPS *lmp, const std::string &style, const std::string &what,
+                            double bound, double limit, const std::string &unit,
+                            const std::string &cause);
 
 }    // namespace EPD
 }    // namespace LAMMPS_NS

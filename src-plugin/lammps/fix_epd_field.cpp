@@ -124,6 +124,7 @@ void FixEPDField::init()
       error->all(FLERR, "{} wall requires a non-periodic {} dimension", STYLE, "xyz"[w.dim]);
 
   resistances_elsewhere = !modify->get_fix_by_style("^epd/integrate").empty();
+  check_particles_and_bounds();
 
   // The added-mass rescaling must see every force: warn if a later fix still adds some.
   if (params.fluid_density > 0.0 && !resistances_elsewhere) {
@@ -140,6 +141,53 @@ void FixEPDField::init()
       }
     }
   }
+}
+
+// Refuses atoms of the group the model cannot take, and parameters whose forces or resistances
+// overflow for the largest particle of the group (see epd_checks.h).
+void FixEPDField::check_particles_and_bounds()
+{
+  auto in_group = [&](int i) { return (atom->mask[i] & groupbit) != 0; };
+  EPD::require_extended_particles(lmp, STYLE, in_group);
+  double rmax, mmax;
+  EPD::max_radius_and_mass(lmp, in_group, rmax, mmax);
+  const std::string largest = fmt::format("largest radius {} m", rmax);
+  EPD::require_within_limit(
+      lmp, STYLE, "the field force q_eff E", epd::field_force_bound(params, rmax), epd::kForceLimit,
+      "N",
+      fmt::format("zeta = {} V, |E| = {} V/m, permittivity {}, {}", params.zeta,
+                  std::hypot(params.efield[0], params.efield[1], params.efield[2]),
+                  params.rel_permittivity, largest));
+  EPD::require_within_limit(lmp, STYLE, "gravity + buoyancy",
+                            epd::gravity_force_bound(params, rmax, mmax), epd::kForceLimit, "N",
+                            fmt::format("largest mass {} kg, fluid_density {} kg/m^3, {}", mmax,
+                                        params.fluid_density, largest));
+  EPD::require_within_limit(lmp, STYLE, "the Stokes drag resistance",
+                            epd::stokes_resistance(params.viscosity, rmax), epd::kResistanceLimit,
+                            "kg/s",
+                            fmt::format("viscosity {} Pa s, {}", params.viscosity, largest));
+  if (!walls.empty() && wall_lubrication_on)
+    EPD::require_within_limit(lmp, STYLE, "the wall lubrication resistance at wall_hmin",
+                              epd::wall_resistance_bound(wall_lub, rmax), epd::kResistanceLimit,
+                              "kg/s",
+                              fmt::format("viscosity {} Pa s, wall_hmin {} m, {}", params.viscosity,
+                                          wall_lub.gap_floor, largest));
+}
+
+// Errors at once on a number that is not finite in the forces or the velocity of atom i.
+void FixEPDField::check_finite(int i, const epd::FieldForces &ff, const double wall_force[3])
+{
+  const double *v = atom->v[i], *f = atom->f[i];
+  if (epd::all_finite(v, 3) && epd::all_finite(f, 3)) return;
+  const char *term = !epd::all_finite(v, 3)            ? "velocity"
+                     : !epd::all_finite(ff.field, 3)   ? "field force"
+                     : !epd::all_finite(ff.drag, 3)    ? "Stokes drag"
+                     : !epd::all_finite(ff.gravity, 3) ? "gravity + buoyancy"
+                     : !epd::all_finite(wall_force, 3) ? "wall lubrication force"
+                                                       : "total force (pair styles and fixes)";
+  const double *bad = (term[0] == 'v') ? v : f;
+  error->one(FLERR, "{}: atom {} has a non-finite {} at step {} ({} {} {})", STYLE, atom->tag[i],
+             term, update->ntimestep, bad[0], bad[1], bad[2]);
 }
 
 void FixEPDField::setup(int vflag)
@@ -162,6 +210,10 @@ void FixEPDField::post_force(int /*vflag*/)
 
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
+    const epd::ParticleDefect defect = epd::particle_defect(radius[i], rmass[i]);
+    if (defect != epd::ParticleDefect::None)
+      error->one(FLERR, EPD::particle_error(STYLE, atom->tag[i], radius[i], rmass[i], defect) +
+                            fmt::format(" at step {}", update->ntimestep));
     const epd::FieldForces ff = epd::field_forces(params, radius[i], rmass[i], v[i]);
     double wall_force[3] = {0.0, 0.0, 0.0};
     bool near_wall = false;
@@ -183,6 +235,7 @@ void FixEPDField::post_force(int /*vflag*/)
       sums_local[9 + d] += wall_force[d];
     }
     if (near_wall) sums_local[12] += 1.0;
+    check_finite(i, ff, wall_force);
   }
 }
 

@@ -52,6 +52,9 @@ class FixEPDField : public Fix {
   // adds only the field and gravity forces (and reports drag and wall forces of the current v).
   bool resistances_elsewhere;
   bool wall_lubrication_on;    // `wall_lubrication no` keeps the electrode, drops Eq 19
+
+  void check_particles_and_bounds();
+  void check_finite(int i, const epd::FieldForces &ff, const double wall_force[3]);
 };
 
 }    // namespace LAMMPS_NS

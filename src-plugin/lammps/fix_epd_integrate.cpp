@@ -212,6 +212,8 @@ void FixEPDIntegrate::init()
     error->all(FLERR, "{}: every atom of group {} must be in the group of fix epd/field {}", STYLE,
                group->names[igroup], field->id);
 
+  EPD::require_extended_particles(lmp, STYLE, [&](int i) { return atom->mask[i] & groupbit; });
+
   lubricate = dynamic_cast<PairEPDLubricate *>(force->pair_match("^epd/lubricate", 0));
   vdw = dynamic_cast<PairEPDVdW *>(force->pair_match("^epd/vdw", 0));
   if (!comm->ghost_velocity)
@@ -871,6 +873,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     }
   }
 
+  check_finite_step(dt);
+
   // Safeguard of very large fixed steps (as fix nve/limit): no atom moves more than max_move
   // in one step, so none jumps past the neighbour lists or out of a periodic box.
   int nclamped = 0;
@@ -953,6 +957,30 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     }
   }
   record_events(events);
+}
+
+// A number that is not finite in the step, or in the forces, resistances, new velocities and
+// displacements of the integrated atoms, is an error at once, naming the atom and the term.
+void FixEPDIntegrate::check_finite_step(double dt)
+{
+  if (!(dt > 0.0) || !std::isfinite(dt))
+    error->all(FLERR, "{}: the time step {} at step {} is not a finite number > 0", STYLE, dt,
+               update->ntimestep);
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    const char *term = !epd::all_finite(atom->f[i], 3)      ? "force (pair styles and fixes)"
+                       : !epd::all_finite(resistance[i], 6) ? "resistance"
+                       : !epd::all_finite(atom->v[i], 3)    ? "velocity"
+                       : !epd::all_finite(disp[i], 3)       ? "displacement"
+                                                            : nullptr;
+    if (!term) continue;
+    const double *bad = term[0] == 'f'   ? atom->f[i]
+                        : term[0] == 'r' ? resistance[i]
+                        : term[0] == 'v' ? atom->v[i]
+                                         : disp[i];
+    error->one(FLERR, "{}: atom {} has a non-finite {} at step {} ({} {} {}; time step {} s)",
+               STYLE, atom->tag[i], term, update->ntimestep, bad[0], bad[1], bad[2], dt);
+  }
 }
 
 // With deposit freeze, held atoms that the step's contacts stopped at the electrode or at a

@@ -164,6 +164,7 @@ class FixEPDIntegrate : public Fix {
   bool contact_partner(int i, int j) const;
   bool capturing(int i, int j, double gap, double closing) const;
   double count_resting();
+  void check_finite_step(double dt);
 };
 
 }    // namespace LAMMPS_NS

@@ -76,6 +76,14 @@ int PairEPDGapBase::coeff_types(int narg, char **arg, int nextra, int &ilo, int 
 void PairEPDGapBase::init_style()
 {
   EPD::require_si_and_spheres(lmp, style);
+  // Atoms of every type this style may compute (set explicitly, or mixed from I,I and J,J).
+  std::vector<char> uses(atom->ntypes + 1, 0);
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = 1; j <= atom->ntypes; j++) {
+      const int lo = std::min(i, j), hi = std::max(i, j);
+      if (allocated && (setflag[lo][hi] || (setflag[i][i] && setflag[j][j]))) uses[i] = 1;
+    }
+  EPD::require_extended_particles(lmp, style, [&](int k) { return uses[atom->type[k]] != 0; });
   neighbor->add_request(this);
   maxrad = EPD::max_radius_per_type(lmp);
   active.assign(atom->ntypes + 1, std::vector<char>(atom->ntypes + 1, 0));

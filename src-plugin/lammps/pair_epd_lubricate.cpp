@@ -52,6 +52,18 @@ void PairEPDLubricate::init_style()
   resistance_elsewhere = !modify->get_fix_by_style("^epd/integrate").empty();
 }
 
+double PairEPDLubricate::init_one(int i, int j)
+{
+  const double cut = PairEPDGapBase::init_one(i, j);
+  EPD::require_within_limit(
+      lmp, style, fmt::format("the lubrication resistance of types {} {} at the gap floor", i, j),
+      epd::pair_resistance_bound(lubrication(), maxrad[i], maxrad[j]), epd::kResistanceLimit,
+      "kg/s",
+      fmt::format("mu = {} Pa s, largest radii {} and {} m, hmin {} m", viscosity, maxrad[i],
+                  maxrad[j], gap_floor));
+  return cut;
+}
+
 void PairEPDLubricate::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);

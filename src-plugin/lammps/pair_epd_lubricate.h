@@ -24,6 +24,7 @@ class PairEPDLubricate : public PairEPDGapBase {
   void settings(int, char **) override;
   void coeff(int, char **) override;
   void init_style() override;
+  double init_one(int, int) override;
   double single(int, int, int, int, double, double, double, double &) override;
 
   // For fix epd/integrate, which integrates the lubrication resistance implicitly.

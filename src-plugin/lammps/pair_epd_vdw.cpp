@@ -68,6 +68,12 @@ double PairEPDVdW::init_one(int i, int j)
     hamaker[i][j] = sqrt(hamaker[i][i] * hamaker[j][j]);
   }
   hamaker[j][i] = hamaker[i][j];
+  const epd::PairVanDerWaals law = evaluator(i, j);
+  EPD::require_within_limit(
+      lmp, style, fmt::format("the van der Waals force of types {} {} at the gap floor", i, j),
+      epd::vdw_force_bound(law, maxrad[i], maxrad[j]), epd::kForceLimit, "N",
+      fmt::format("A_H = {} J, largest radii {} and {} m, hmin {} m", hamaker[i][j], maxrad[i],
+                  maxrad[j], gap_floor));
   return cut;
 }
 
