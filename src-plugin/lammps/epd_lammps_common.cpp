@@ -69,33 +69,39 @@ std::string EPD::particle_error(const std::string &style, tagint tag, double rad
   }
 }
 
+bool EPD::lowest_flagged_atom(LAMMPS *lmp, tagint mine, const double data[2], tagint &tag,
+                              double all[2])
+{
+  double local = mine > 0 ? (double) mine : HUGE_VAL, first = HUGE_VAL;
+  MPI_Allreduce(&local, &first, 1, MPI_DOUBLE, MPI_MIN, lmp->world);
+  if (first == HUGE_VAL) return false;
+  // Its owner sends its data; the others add zeros.
+  const double send[2] = {local == first ? data[0] : 0.0, local == first ? data[1] : 0.0};
+  MPI_Allreduce(send, all, 2, MPI_DOUBLE, MPI_SUM, lmp->world);
+  tag = (tagint) first;
+  return true;
+}
+
 void EPD::require_extended_particles(LAMMPS *lmp, const std::string &style,
                                      const std::function<bool(int)> &select)
 {
   Atom *atom = lmp->atom;
-  // The bad atom of lowest ID on this rank, then over all ranks; its owner sends its data.
-  double mine = HUGE_VAL;
-  int owner = -1;
+  tagint mine = 0;
+  double data[2] = {0.0, 0.0}, all[2];
   for (int i = 0; i < atom->nlocal; i++) {
     if (!select(i) ||
         epd::particle_defect(atom->radius[i], atom->rmass[i]) == epd::ParticleDefect::None)
       continue;
-    if ((double) atom->tag[i] < mine) {
-      mine = (double) atom->tag[i];
-      owner = i;
+    if (mine == 0 || atom->tag[i] < mine) {
+      mine = atom->tag[i];
+      data[0] = atom->radius[i];
+      data[1] = atom->rmass[i];
     }
   }
-  double first = HUGE_VAL;
-  MPI_Allreduce(&mine, &first, 1, MPI_DOUBLE, MPI_MIN, lmp->world);
-  if (first == HUGE_VAL) return;
-  double data[2] = {0.0, 0.0}, all[2];
-  if (owner >= 0 && mine == first) {
-    data[0] = atom->radius[owner];
-    data[1] = atom->rmass[owner];
-  }
-  MPI_Allreduce(data, all, 2, MPI_DOUBLE, MPI_SUM, lmp->world);
-  lmp->error->all(FLERR, particle_error(style, (tagint) first, all[0], all[1],
-                                        epd::particle_defect(all[0], all[1])));
+  tagint tag;
+  if (!lowest_flagged_atom(lmp, mine, data, tag, all)) return;
+  lmp->error->all(FLERR,
+                  particle_error(style, tag, all[0], all[1], epd::particle_defect(all[0], all[1])));
 }
 
 void EPD::max_radius_and_mass(LAMMPS *lmp, const std::function<bool(int)> &select, double &rmax,

@@ -34,6 +34,11 @@ namespace EPD {
   std::string particle_error(const std::string &style, tagint tag, double radius, double mass,
                              epd::ParticleDefect defect);
 
+  // Collective: whether any rank flagged an atom (mine > 0, its ID, with two values `data`);
+  // if so, the lowest such ID over all ranks and its values.
+  bool lowest_flagged_atom(LAMMPS *lmp, tagint mine, const double data[2], tagint &tag,
+                           double all[2]);
+
   // Errors on all ranks, naming the atom of lowest ID, unless every local atom i with select(i)
   // has a radius and mass the model can take.
   void require_extended_particles(LAMMPS *lmp, const std::string &style,

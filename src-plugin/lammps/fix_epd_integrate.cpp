@@ -791,13 +791,21 @@ void FixEPDIntegrate::setup(int /*vflag*/)
   // An atom whose centre lies behind an electrode cannot be placed back unambiguously.
   const int nlocal = atom->nlocal;
   double **x = atom->x;
+  tagint behind = 0;
+  double face[2] = {0.0, 0.0}, which[2];
   for (int i = 0; i < nlocal; i++) {
     if (!(atom->mask[i] & groupbit)) continue;
     for (const FixEPDField::Wall &w : field->wall_list())
-      if (w.side * (x[i][w.dim] - w.coord) < 0.0)
-        error->one(FLERR, "{}: atom {} starts inside the electrode {}{} (centre behind the wall)",
-                   STYLE, atom->tag[i], "xyz"[w.dim], w.side > 0 ? "lo" : "hi");
+      if (w.side * (x[i][w.dim] - w.coord) < 0.0 && (behind == 0 || atom->tag[i] < behind)) {
+        behind = atom->tag[i];
+        face[0] = w.dim;
+        face[1] = w.side;
+      }
   }
+  tagint tag;
+  if (EPD::lowest_flagged_atom(lmp, behind, face, tag, which))
+    error->all(FLERR, "{}: atom {} starts inside the electrode {}{} (centre behind the wall)",
+               STYLE, tag, "xyz"[(int) which[0]], which[1] > 0 ? "lo" : "hi");
   assemble(atom->x, false);
 
   // Atoms starting within hmin of an electrode are deposited at once.
