@@ -35,6 +35,15 @@ run 0
 """
 
 
+def pytest_addoption(parser):
+    group = parser.getgroup("epd fuzz suite (tests/test_fuzz.py)")
+    group.addoption("--fuzz-long", action="store_true", default=False,
+                    help="draw random fuzz decks (not the fixed set of the normal run), "
+                         "--fuzz-examples of them, keeping failures in .hypothesis/")
+    group.addoption("--fuzz-examples", type=int, default=2000,
+                    help="number of decks drawn with --fuzz-long (default 2000)")
+
+
 def pytest_configure(config):
     config.addinivalue_line(
         "markers", "no_plugin: the test does not need the EPD LAMMPS plugin")

@@ -48,8 +48,12 @@ class LammpsResult:
 
     def thermo(self, run: int = -1) -> dict[str, np.ndarray]:
         """Thermo columns of one run in the log, as float arrays."""
-        runs = LogFile(str(self.log)).runs
-        return {k: np.asarray(v, dtype=float) for k, v in runs[run].items()}
+        return self.thermo_runs()[run]
+
+    def thermo_runs(self) -> list[dict[str, np.ndarray]]:
+        """Thermo columns of every run in the log."""
+        return [{k: np.asarray(v, dtype=float) for k, v in run.items()}
+                for run in LogFile(str(self.log)).runs]
 
 
 def run_lammps(deck: str, workdir: Path, nprocs: int = 1, timeout: float = 300,
