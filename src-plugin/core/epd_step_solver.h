@@ -323,7 +323,12 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   in_system_.assign(nlocal, 0);
   solved_.assign(nlocal, 0);
 
-  for (sweeps = 1; sweeps <= max_sweeps; sweeps++) {
+  // After max_sweeps the active set only grows (no contact releases), so that the loop ends
+  // within as many more sweeps as there are contacts, with every contact that the step would
+  // close below hmin held: an active set that cycles never lets a step pass through an
+  // electrode or a particle (found by the fuzz suite: 40 sweeps cycling on two ranks).
+  for (sweeps = 1;; sweeps++) {
+    const bool may_release = sweeps < max_sweeps;
     active_.clear();
     for (size_t k = 0; k < contacts.size(); k++)
       if (contacts[k].active) active_.push_back((int) k);
@@ -415,7 +420,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     for (size_t k = 0; k < contacts.size(); k++) {
       Contact &c = contacts[k];
       if (c.active) {
-        if (c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30) {
+        if (may_release && c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30) {
           c.active = false;
           c.lambda = 0.0;
           changes += 1.0;
@@ -438,7 +443,6 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     host.sum(&changes, 1);
     if (changes == 0.0) break;
   }
-  if (sweeps > max_sweeps) sweeps = max_sweeps;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free[i]) continue;
     for (int d = 0; d < 3; d++) {
