@@ -20,6 +20,7 @@ tests/test_fuzz.py --fuzz-long` draws random ones for much longer (`--fuzz-examp
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import subprocess
@@ -169,13 +170,19 @@ REGRESSIONS: dict[str, DeckSpec] = {
 }
 
 
-# Larger decks that the fuzz suite drew, as JSON ({"why": ..., "spec": DeckSpec fields}).
+# Larger decks that the fuzz suite drew, as JSON ({"why": ..., "spec": DeckSpec fields, and
+# "xfail": the reason, for a failure reported but not fixed}).
 REGRESSION_DIR = Path(__file__).resolve().parent / "fuzz_regressions"
+KNOWN_FAILURES: dict[str, str] = {}
 for _path in sorted(REGRESSION_DIR.glob("*.json")):
     REGRESSIONS[_path.stem] = fuzz_decks.spec_from_json(_path)
+    if "xfail" in json.loads(_path.read_text()):
+        KNOWN_FAILURES[_path.stem] = json.loads(_path.read_text())["xfail"]
 
 
-@pytest.mark.parametrize("name", list(REGRESSIONS))
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=KNOWN_FAILURES[n]))
+    if n in KNOWN_FAILURES else n for n in REGRESSIONS])
 def test_fuzz_regression(name, tmp_path):
     spec = REGRESSIONS[name]
     # a race of ranks aborting at once showed about one time in twenty: errors on two ranks
