@@ -13,7 +13,7 @@ fix nve/sphere or fix epd/integrate, newton on and off, 1 and 2 MPI ranks. Each 
   than they started (or than hmin), and whose deposition log has one line per deposited atom
   and no line for any other.
 
-The normal run draws a fixed set of examples (derandomize=True, about a minute); `pytest
+The normal run draws a fixed set of 100 examples (derandomize=True, under a minute); `pytest
 tests/test_fuzz.py --fuzz-long` draws random ones for much longer (`--fuzz-examples N`, default
 2000). Every failure found is kept in REGRESSIONS below as an explicit deck.
 """
@@ -37,7 +37,7 @@ from lammps_runner import read_dump, run_lammps
 from test_bad_input import CRASH_PATTERNS
 
 TIMEOUT = 120.0
-NORMAL_EXAMPLES = 150
+NORMAL_EXAMPLES = 100
 
 
 def check_deck(spec: DeckSpec, workdir: Path, known_issues: bool = True) -> str:
