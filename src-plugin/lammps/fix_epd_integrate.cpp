@@ -220,6 +220,8 @@ void FixEPDIntegrate::init()
     error->all(FLERR, "{}: every atom of group {} must be in the group of fix epd/field {}", STYLE,
                group->names[igroup], field->id);
 
+  EPD::require_extended_particles(lmp, STYLE, [&](int i) { return atom->mask[i] & groupbit; });
+
   lubricate = dynamic_cast<PairEPDLubricate *>(force->pair_match("^epd/lubricate", 0));
   vdw = dynamic_cast<PairEPDVdW *>(force->pair_match("^epd/vdw", 0));
   dlayer = dynamic_cast<PairEPDYukawa *>(force->pair_match("^epd/yukawa", 0));
@@ -844,13 +846,21 @@ void FixEPDIntegrate::setup(int /*vflag*/)
   // An atom whose centre lies behind an electrode cannot be placed back unambiguously.
   const int nlocal = atom->nlocal;
   double **x = atom->x;
+  tagint behind = 0;
+  double face[2] = {0.0, 0.0}, which[2];
   for (int i = 0; i < nlocal; i++) {
     if (!(atom->mask[i] & groupbit)) continue;
     for (const FixEPDField::Wall &w : field->wall_list())
-      if (w.side * (x[i][w.dim] - w.coord) < 0.0)
-        error->one(FLERR, "{}: atom {} starts inside the electrode {}{} (centre behind the wall)",
-                   STYLE, atom->tag[i], "xyz"[w.dim], w.side > 0 ? "lo" : "hi");
+      if (w.side * (x[i][w.dim] - w.coord) < 0.0 && (behind == 0 || atom->tag[i] < behind)) {
+        behind = atom->tag[i];
+        face[0] = w.dim;
+        face[1] = w.side;
+      }
   }
+  tagint tag;
+  if (EPD::lowest_flagged_atom(lmp, behind, face, tag, which))
+    error->all(FLERR, "{}: atom {} starts inside the electrode {}{} (centre behind the wall)",
+               STYLE, tag, "xyz"[(int) which[0]], which[1] > 0 ? "lo" : "hi");
   assemble(atom->x, false);
 
   // Atoms starting within hmin of an electrode are deposited at once.
@@ -914,6 +924,8 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     for (int d = 0; d < 3; d++) v[i][d] = vnew[i][d];
   }
   if (brownian) project_held_gaps(dt);
+
+  check_finite_step(dt);
 
   // Safeguard of very large fixed steps (as fix nve/limit): no atom moves more than max_move
   // in one step, so none jumps past the neighbour lists or out of a periodic box.
@@ -1012,6 +1024,30 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
     }
   }
   record_events(events);
+}
+
+// A number that is not finite in the step, or in the forces, resistances, new velocities and
+// displacements of the integrated atoms, is an error at once, naming the atom and the term.
+void FixEPDIntegrate::check_finite_step(double dt)
+{
+  if (!(dt > 0.0) || !std::isfinite(dt))
+    error->all(FLERR, "{}: the time step {} at step {} is not a finite number > 0", STYLE, dt,
+               update->ntimestep);
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    const char *term = !epd::all_finite(atom->f[i], 3)      ? "force (pair styles and fixes)"
+                       : !epd::all_finite(resistance[i], 6) ? "resistance"
+                       : !epd::all_finite(atom->v[i], 3)    ? "velocity"
+                       : !epd::all_finite(disp[i], 3)       ? "displacement"
+                                                            : nullptr;
+    if (!term) continue;
+    const double *bad = term[0] == 'f'   ? atom->f[i]
+                        : term[0] == 'r' ? resistance[i]
+                        : term[0] == 'v' ? atom->v[i]
+                                         : disp[i];
+    error->one(FLERR, "{}: atom {} has a non-finite {} at step {} ({} {} {}; time step {} s)",
+               STYLE, atom->tag[i], term, update->ntimestep, bad[0], bad[1], bad[2], dt);
+  }
 }
 
 // With deposit freeze, held atoms that the step's contacts stopped at the electrode or at a

@@ -198,6 +198,7 @@ class FixEPDIntegrate : public Fix {
   // fpair (F_i = fpair del) of the van der Waals and/or double-layer force of a pair.
   double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const;
   double count_resting();
+  void check_finite_step(double dt);
 };
 
 }    // namespace LAMMPS_NS
