@@ -563,8 +563,10 @@ void FixEPDIntegrate::add_contacts(double **x, bool /*midpoint*/)
   for (int i = 0; i < atom->nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const FixEPDField::Wall &w : field->wall_list()) {
-      // Every atom has its electrodes as candidates: a large fixed step may cross any gap.
+      // An electrode is a candidate of every atom that a step can bring to it: no displacement
+      // exceeds max_move (a longer one is shortened along itself).
       const double gap0 = epd::wall_gap(x0[i][w.dim], w.coord, w.side, radius[i]);
+      if (gap0 > deposit_gap + max_move) continue;
       epd::Contact c;
       c.i = i;
       c.kind = epd::ContactKind::Wall;
@@ -985,8 +987,9 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
           dxi[w.dim] = 2.0 * w.side * (deposit_gap - g0);    // halved below: the gap is hmin
         }
       }
-      for (const NearPair &p : near) {
-        if (p.i != i || !is_deposited(status[p.j])) continue;
+      for (int k = near_first[i]; k < near_first[i] + near_count[i]; k++) {
+        const NearPair &p = near[k];    // the run of atom i's pairs
+        if (!is_deposited(status[p.j])) continue;
         const int j = p.j;
         double r0 = 0.0, r1 = 0.0;
         for (int d = 0; d < 3; d++) {
