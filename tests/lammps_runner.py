@@ -53,13 +53,16 @@ class LammpsResult:
 
 
 def run_lammps(deck: str, workdir: Path, nprocs: int = 1, timeout: float = 300,
-               args: tuple[str, ...] = (), check: bool = True) -> LammpsResult:
-    """Write `deck` to workdir/in.test and run it; with check=True a failed run raises."""
+               args: tuple[str, ...] = (), check: bool = True,
+               launcher: tuple[str, ...] = ()) -> LammpsResult:
+    """Write `deck` to workdir/in.test and run it; with check=True a failed run raises.
+    `launcher` is put in front of the command (e.g. /usr/bin/time -v -o FILE)."""
     workdir.mkdir(parents=True, exist_ok=True)
     (workdir / "in.test").write_text(deck)
     cmd = [str(LMP), "-in", "in.test", "-log", "log.lammps", "-echo", "screen", *args]
     if nprocs > 1:
         cmd = [str(MPIEXEC), "-n", str(nprocs), *cmd]
+    cmd = [*launcher, *cmd]
     env = dict(os.environ)
     env.setdefault("OMP_NUM_THREADS", "1")
     proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=timeout,
