@@ -114,26 +114,6 @@ double PairEPDGapBase::init_one(int i, int j)
   return cut;
 }
 
-bool PairEPDGapBase::gap_in_range(double ri, double rj, double rsq, double &r, double &gap) const
-{
-  const double reach = ri + rj + epd::pair_cutoff_gap(ri, rj, cutoff_factor);
-  // Coincident centres have no line of centres: such a pair exerts no force.
-  if (rsq > reach * reach || rsq == 0.0) return false;
-  r = sqrt(rsq);
-  gap = epd::surface_gap(r, ri, rj);
-  return true;
-}
-
-void PairEPDGapBase::apply_pair_force(int i, int j, int nlocal, int newton_pair,
-                                      const double del[3], double fpair, double evdwl)
-{
-  double **f = atom->f;
-  for (int d = 0; d < 3; d++) f[i][d] += del[d] * fpair;
-  if (newton_pair || j < nlocal)
-    for (int d = 0; d < 3; d++) f[j][d] -= del[d] * fpair;
-  if (evflag) ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, del[0], del[1], del[2]);
-}
-
 void PairEPDGapBase::write_restart(FILE *fp)
 {
   write_restart_settings(fp);

@@ -15,6 +15,7 @@
 #include "neigh_list.h"
 #include "pair.h"
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -52,30 +53,52 @@ class PairEPDGapBase : public Pair {
   void coeff_without_values(int narg, char **arg);
   // Pairs I,J (with J >= I) from the coeff arguments; marks them set and returns the count.
   int coeff_types(int narg, char **arg, int nextra, int &ilo, int &ihi, int &jlo, int &jhi);
-  // Adds fpair*del to atom i and its opposite to j (newton rules) and tallies energy and virial.
-  void apply_pair_force(int i, int j, int nlocal, int newton_pair, const double del[3],
-                        double fpair, double evdwl);
-  // Gap of a pair, and whether it is inside the cut-off.
-  bool gap_in_range(double ri, double rj, double rsq, double &r, double &gap) const;
-
-  // Calls fn(i, j, del, rsq, r, gap) for each pair of the half list within the cut-off of its
-  // gap, del = x_i - x_j.
-  template <class PairFn> void for_each_pair_in_range(PairFn fn)
+  // Gap of a pair, and whether it is inside the cut-off (inline: it runs once per listed pair).
+  bool gap_in_range(double ri, double rj, double rsq, double &r, double &gap) const
   {
+    const double reach = ri + rj + epd::pair_cutoff_gap(ri, rj, cutoff_factor);
+    // Coincident centres have no line of centres: such a pair exerts no force.
+    if (rsq > reach * reach || rsq == 0.0) return false;
+    r = sqrt(rsq);
+    gap = epd::surface_gap(r, ri, rj);
+    return true;
+  }
+
+  // The pair loop of the styles: for each pair of the half list within the cut-off of its gap,
+  // fpair = fn(i, j, del, rsq, r, gap, evdwl) with del = x_i - x_j (evdwl to be set when eflag);
+  // adds fpair*del to atom i and its opposite to j (newton rules) and tallies energy and virial.
+  // The force on i is summed over its neighbours first and added to f[i] once.
+  template <class PairFn> void compute_pairs(int eflag, int vflag, PairFn fn)
+  {
+    ev_init(eflag, vflag);
     double **x = atom->x;
+    double **f = atom->f;
     const double *radius = atom->radius;
+    const int nlocal = atom->nlocal;
+    const int newton_pair = force->newton_pair;
     for (int ii = 0; ii < list->inum; ii++) {
       const int i = list->ilist[ii];
+      const double xi[3] = {x[i][0], x[i][1], x[i][2]};
+      const double ri = radius[i];
       const int *jlist = list->firstneigh[i];
       const int jnum = list->numneigh[i];
+      double fi[3] = {0.0, 0.0, 0.0};
       for (int jj = 0; jj < jnum; jj++) {
         const int j = jlist[jj] & NEIGHMASK;
-        const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+        const double del[3] = {xi[0] - x[j][0], xi[1] - x[j][1], xi[2] - x[j][2]};
         const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
         double r, gap;
-        if (gap_in_range(radius[i], radius[j], rsq, r, gap)) fn(i, j, del, rsq, r, gap);
+        if (!gap_in_range(ri, radius[j], rsq, r, gap)) continue;
+        double evdwl = 0.0;
+        const double fpair = fn(i, j, del, rsq, r, gap, evdwl);
+        for (int d = 0; d < 3; d++) fi[d] += del[d] * fpair;
+        if (newton_pair || j < nlocal)
+          for (int d = 0; d < 3; d++) f[j][d] -= del[d] * fpair;
+        if (evflag) ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, del[0], del[1], del[2]);
       }
+      for (int d = 0; d < 3; d++) f[i][d] += fi[d];
     }
+    if (vflag_fdotr) virial_fdotr_compute();
   }
 
   // A conservative surface force of the core (PairVanDerWaals, PairDoubleLayer: force_over_r and
@@ -84,18 +107,14 @@ class PairEPDGapBase : public Pair {
   // pair.
   template <class LawOf> void compute_surface_force(int eflag, int vflag, LawOf law_of)
   {
-    ev_init(eflag, vflag);
     const double *radius = atom->radius;
     const int *type = atom->type;
-    const int nlocal = atom->nlocal;
-    const int newton_pair = force->newton_pair;
-    for_each_pair_in_range([&](int i, int j, const double *del, double, double r, double gap) {
-      const auto law = law_of(type[i], type[j]);
-      const double fpair = law.force_over_r(radius[i], radius[j], gap, r);
-      const double evdwl = eflag ? surface_energy(law, radius[i], radius[j], gap) : 0.0;
-      apply_pair_force(i, j, nlocal, newton_pair, del, fpair, evdwl);
-    });
-    if (vflag_fdotr) virial_fdotr_compute();
+    compute_pairs(eflag, vflag,
+                  [&](int i, int j, const double *, double, double r, double gap, double &evdwl) {
+                    const auto law = law_of(type[i], type[j]);
+                    if (eflag) evdwl = surface_energy(law, radius[i], radius[j], gap);
+                    return law.force_over_r(radius[i], radius[j], gap, r);
+                  });
   }
 
   template <class Law>

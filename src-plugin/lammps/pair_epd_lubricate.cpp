@@ -46,20 +46,18 @@ void PairEPDLubricate::init_style()
 
 void PairEPDLubricate::compute(int eflag, int vflag)
 {
-  ev_init(eflag, vflag);
-  if (resistance_elsewhere) return;
-
+  if (resistance_elsewhere) {
+    ev_init(eflag, vflag);
+    return;
+  }
   double **v = atom->v;
   const double *radius = atom->radius;
-  const int nlocal = atom->nlocal;
-  const int newton_pair = force->newton_pair;
   const epd::PairLubrication lub{viscosity, cutoff_factor, gap_floor};
-  for_each_pair_in_range([&](int i, int j, const double *del, double rsq, double, double gap) {
-    const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
-    const double fpair = lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
-    apply_pair_force(i, j, nlocal, newton_pair, del, fpair, 0.0);
-  });
-  if (vflag_fdotr) virial_fdotr_compute();
+  compute_pairs(eflag, vflag,
+                [&](int i, int j, const double *del, double rsq, double, double gap, double &) {
+                  const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
+                  return lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
+                });
 }
 
 double PairEPDLubricate::single(int i, int j, int /*itype*/, int /*jtype*/, double rsq,
