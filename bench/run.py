@@ -265,6 +265,9 @@ def main(argv=None) -> int:
     ap.add_argument("--phis", default=None, help="volume fractions (default 0.01,0.1,0.3)")
     ap.add_argument("--phis-large", default="0.1",
                     help="the volume fractions run at N >= 1e5 (default 0.1)")
+    ap.add_argument("--ratio-sizes", default="1e3,1e4",
+                    help="N of the 1:100 scene (neighbor multi): at 1e5 its bins take 7.6 GB "
+                         "per rank (15 GB for the full step)")
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--budget", type=float, default=None,
                     help="atom-steps per integrator case (pair-only cases 20x); default 3e5, "
@@ -282,12 +285,14 @@ def main(argv=None) -> int:
     work = Path(a.workdir)
 
     big_phis = [float(p) for p in a.phis_large.split(",")]
+    ratio_sizes = [int(float(x)) for x in a.ratio_sizes.split(",")]
     plan = []    # (scene, case)
     for n in sizes:
         for phi in (phis if n < 100000 else [p for p in phis if p in big_phis] or phis[:1]):
             plan += [(decks.Scene("poly", phi, n), c) for c in PAIR_CASES]
         ratio_phi = 0.1 if 0.1 in phis else phis[0]
-        plan += [(decks.Scene("ratio100", ratio_phi, n), c) for c in PAIR_CASES]
+        if n in ratio_sizes:
+            plan += [(decks.Scene("ratio100", ratio_phi, n), c) for c in PAIR_CASES]
     vscene = decks.Scene("poly", 0.1 if 0.1 in phis else phis[0], 10000 if 10000 in sizes
                          else sizes[0])
     plan += [(vscene, c) for c in VARIANT_CASES]
@@ -314,7 +319,11 @@ def main(argv=None) -> int:
                     continue
                 steps = steps_for(case, scene.natoms, budget)
                 text = decks.deck(case, geos[scene], scene.family == "ratio100", steps)
-                r = run_case(text, work / "runs" / f"{scene.name}_{case}_np{nr}_r{rep}", nr)
+                try:
+                    r = run_case(text, work / "runs" / f"{scene.name}_{case}_np{nr}_r{rep}", nr)
+                except RuntimeError as err:    # reported, not fatal
+                    print(f"[{k}/{total}] {scene.name} {case} np{nr}: FAILED {err}", flush=True)
+                    continue
                 key = (scene, case, nr)
                 wall = min(r["loop"], best[key]["loop"]) if key in best else r["loop"]
                 if key not in best or r["loop_cpu"] < best[key]["loop_cpu"]:
