@@ -1,6 +1,7 @@
 #include "epd_lammps_common.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "error.h"
 #include "update.h"
 #include "utils.h"
@@ -80,6 +81,21 @@ bool EPD::lowest_flagged_atom(LAMMPS *lmp, tagint mine, const double data[2], ta
   MPI_Allreduce(send, all, 2, MPI_DOUBLE, MPI_SUM, lmp->world);
   tag = (tagint) first;
   return true;
+}
+
+void EPD::stop_at_lowest(LAMMPS *lmp, tagint mine, const std::string &message)
+{
+  double local = mine > 0 ? (double) mine : HUGE_VAL, first = HUGE_VAL;
+  MPI_Allreduce(&local, &first, 1, MPI_DOUBLE, MPI_MIN, lmp->world);
+  if (first == HUGE_VAL) return;
+  int owner = (local == first) ? lmp->comm->me : lmp->comm->nprocs, root = 0;
+  MPI_Allreduce(&owner, &root, 1, MPI_INT, MPI_MIN, lmp->world);
+  int length = (lmp->comm->me == root) ? (int) message.size() : 0;
+  MPI_Bcast(&length, 1, MPI_INT, root, lmp->world);
+  std::string text(length, ' ');
+  if (lmp->comm->me == root) text = message;
+  MPI_Bcast(&text[0], length, MPI_CHAR, root, lmp->world);
+  lmp->error->all(FLERR, text);
 }
 
 void EPD::require_extended_particles(LAMMPS *lmp, const std::string &style,

@@ -174,11 +174,13 @@ void FixEPDField::check_particles_and_bounds()
                                           wall_lub.gap_floor, largest));
 }
 
-// Errors at once on a number that is not finite in the forces or the velocity of atom i.
-void FixEPDField::check_finite(int i, const epd::FieldForces &ff, const double wall_force[3])
+// The error message of a number that is not finite in the forces or the velocity of atom i,
+// or "" if all are finite.
+std::string FixEPDField::non_finite(int i, const epd::FieldForces &ff,
+                                    const double wall_force[3]) const
 {
   const double *v = atom->v[i], *f = atom->f[i];
-  if (epd::all_finite(v, 3) && epd::all_finite(f, 3)) return;
+  if (epd::all_finite(v, 3) && epd::all_finite(f, 3)) return "";
   const char *term = !epd::all_finite(v, 3)            ? "velocity"
                      : !epd::all_finite(ff.field, 3)   ? "field force"
                      : !epd::all_finite(ff.drag, 3)    ? "Stokes drag"
@@ -186,8 +188,8 @@ void FixEPDField::check_finite(int i, const epd::FieldForces &ff, const double w
                      : !epd::all_finite(wall_force, 3) ? "wall lubrication force"
                                                        : "total force (pair styles and fixes)";
   const double *bad = (term[0] == 'v') ? v : f;
-  error->one(FLERR, "{}: atom {} has a non-finite {} at step {} ({} {} {})", STYLE, atom->tag[i],
-             term, update->ntimestep, bad[0], bad[1], bad[2]);
+  return fmt::format("{}: atom {} has a non-finite {} at step {} ({} {} {})", STYLE, atom->tag[i],
+                     term, update->ntimestep, bad[0], bad[1], bad[2]);
 }
 
 void FixEPDField::setup(int vflag)
@@ -208,12 +210,22 @@ void FixEPDField::post_force(int /*vflag*/)
   for (double &s : sums_local) s = 0.0;
   sums_current = false;
 
+  // The first problem (lowest ID) on this rank; all ranks stop together after the loop.
+  tagint bad_tag = 0;
+  std::string bad_message;
+  auto flag = [&](int i, const std::string &message) {
+    if (message.empty() || (bad_tag != 0 && atom->tag[i] >= bad_tag)) return;
+    bad_tag = atom->tag[i];
+    bad_message = message;
+  };
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const epd::ParticleDefect defect = epd::particle_defect(radius[i], rmass[i]);
-    if (defect != epd::ParticleDefect::None)
-      error->one(FLERR, EPD::particle_error(STYLE, atom->tag[i], radius[i], rmass[i], defect) +
-                            fmt::format(" at step {}", update->ntimestep));
+    if (defect != epd::ParticleDefect::None) {
+      flag(i, EPD::particle_error(STYLE, atom->tag[i], radius[i], rmass[i], defect) +
+                  fmt::format(" at step {}", update->ntimestep));
+      continue;
+    }
     const epd::FieldForces ff = epd::field_forces(params, radius[i], rmass[i], v[i]);
     double wall_force[3] = {0.0, 0.0, 0.0};
     bool near_wall = false;
@@ -235,8 +247,9 @@ void FixEPDField::post_force(int /*vflag*/)
       sums_local[9 + d] += wall_force[d];
     }
     if (near_wall) sums_local[12] += 1.0;
-    check_finite(i, ff, wall_force);
+    flag(i, non_finite(i, ff, wall_force));
   }
+  EPD::stop_at_lowest(lmp, bad_tag, bad_message);
 }
 
 double FixEPDField::compute_vector(int n)

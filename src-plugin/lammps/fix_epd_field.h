@@ -54,7 +54,7 @@ class FixEPDField : public Fix {
   bool wall_lubrication_on;    // `wall_lubrication no` keeps the electrode, drops Eq 19
 
   void check_particles_and_bounds();
-  void check_finite(int i, const epd::FieldForces &ff, const double wall_force[3]);
+  std::string non_finite(int i, const epd::FieldForces &ff, const double wall_force[3]) const;
 };
 
 }    // namespace LAMMPS_NS

@@ -1036,8 +1036,10 @@ void FixEPDIntegrate::check_finite_step(double dt)
   if (!(dt > 0.0) || !std::isfinite(dt))
     error->all(FLERR, "{}: the time step {} at step {} is not a finite number > 0", STYLE, dt,
                update->ntimestep);
+  tagint bad_tag = 0;    // the first atom (lowest ID) of this rank with a non-finite number
+  std::string message;
   for (int i = 0; i < atom->nlocal; i++) {
-    if (!is_free(status[i])) continue;
+    if (!is_free(status[i]) || (bad_tag != 0 && atom->tag[i] >= bad_tag)) continue;
     const char *term = !epd::all_finite(atom->f[i], 3)      ? "force (pair styles and fixes)"
                        : !epd::all_finite(resistance[i], 6) ? "resistance"
                        : !epd::all_finite(atom->v[i], 3)    ? "velocity"
@@ -1048,9 +1050,11 @@ void FixEPDIntegrate::check_finite_step(double dt)
                         : term[0] == 'r' ? resistance[i]
                         : term[0] == 'v' ? atom->v[i]
                                          : disp[i];
-    error->one(FLERR, "{}: atom {} has a non-finite {} at step {} ({} {} {}; time step {} s)",
-               STYLE, atom->tag[i], term, update->ntimestep, bad[0], bad[1], bad[2], dt);
+    bad_tag = atom->tag[i];
+    message = fmt::format("{}: atom {} has a non-finite {} at step {} ({} {} {}; time step {} s)",
+                          STYLE, atom->tag[i], term, update->ntimestep, bad[0], bad[1], bad[2], dt);
   }
+  EPD::stop_at_lowest(lmp, bad_tag, message);
 }
 
 // With deposit freeze, held atoms that the step's contacts stopped at the electrode or at a
