@@ -53,6 +53,12 @@ def test_scene_file_is_complete_and_read_by_the_tools():
         assert defaults[key] == paper[key], key
 
 
+def test_core_defaults_are_the_scene_file():
+    """The C++ core keeps defaults of its own (epd::SceneParameters, for its unit tests and the
+    planner's C calls): they are the scene file's, so there is one definition."""
+    assert core.core_default_scene() == core.Scene()
+
+
 def test_gap_floor_is_the_cores():
     assert scene.paper()["hmin"] == core.default_gap_floor()
 

@@ -30,12 +30,28 @@ static epd::SceneParameters scene_of(const epd_scene *s)
 // signatures and the size of struct epd_scene.  Bump the version when a signature changes.
 int epd_capi_version()
 {
-  return 1;
+  return 2;
 }
 
 int epd_scene_size()
 {
   return static_cast<int>(sizeof(epd_scene));
+}
+
+// The core's default scene (epd::SceneParameters), which tests/test_scene.py checks against
+// inputs/paper_scene.toml.
+void epd_default_scene(epd_scene *out)
+{
+  const epd::SceneParameters p;
+  out->efield = p.efield;
+  out->zeta = p.zeta;
+  out->viscosity = p.viscosity;
+  out->rel_permittivity = p.rel_permittivity;
+  out->particle_density = p.particle_density;
+  out->fluid_density = p.fluid_density;
+  out->hamaker = p.hamaker;
+  out->gravity = p.gravity;
+  out->temperature = p.temperature;
 }
 
 double epd_vacuum_permittivity()

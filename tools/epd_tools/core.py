@@ -15,7 +15,7 @@ import numpy as np
 
 from . import scene as _scene
 
-CAPI_VERSION = 1                 # epd_capi_version() of src-plugin/core/epd_core_capi.cpp
+CAPI_VERSION = 2                 # epd_capi_version() of src-plugin/core/epd_core_capi.cpp
 _PAPER = _scene.paper()
 _DOUBLE_P = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 
@@ -60,6 +60,8 @@ def _core():
         for name in ("epd_vacuum_permittivity", "epd_default_gap_floor"):
             getattr(lib, name).restype = ctypes.c_double
             getattr(lib, name).argtypes = []
+        lib.epd_default_scene.restype = None
+        lib.epd_default_scene.argtypes = [scene_p]
         lib.epd_smoluchowski_speed.restype = ctypes.c_double
         lib.epd_smoluchowski_speed.argtypes = [scene_p]
         for name in ("epd_terminal_speed", "epd_effective_charge"):
@@ -104,6 +106,13 @@ def _flat(*arrays):
     flat = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), shape)).ravel()
             for a in arrays]
     return shape, flat
+
+
+def core_default_scene() -> Scene:
+    """The defaults of the C++ core's SceneParameters (its own copy, checked by the tests)."""
+    c = _CScene()
+    _core().epd_default_scene(ctypes.byref(c))
+    return Scene(**{f.name: getattr(c, f.name) for f in dataclasses.fields(Scene)})
 
 
 def vacuum_permittivity() -> float:
