@@ -94,6 +94,20 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
     return EPD::parse_positive(lmp, cmd, STYLE, key, narg, arg, index, allow_zero);
   };
 
+  // A keyword with one of two words (true for the first), or with yes/no.
+  auto either = [&](const char *key, int index, const char *first, const char *second) {
+    if (index >= narg)
+      error->all(FLERR, "Illegal {} command: {} expects {} or {}", cmd, key, first, second);
+    if (strcmp(arg[index], first) == 0) return true;
+    if (strcmp(arg[index], second) == 0) return false;
+    error->all(FLERR, "{} {} must be {} or {}, got {}", STYLE, key, first, second, arg[index]);
+    return false;
+  };
+  auto yes_no = [&](const char *key, int index) {
+    if (index >= narg) error->all(FLERR, "Illegal {} command: {} expects yes or no", cmd, key);
+    return utils::logical(FLERR, arg[index], false, lmp) == 1;
+  };
+
   bool have_seed = false;
   int iarg = 3;
   while (iarg < narg) {
@@ -111,14 +125,7 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
       adapt = true;
       iarg += 4;
     } else if (strcmp(key, "deposit") == 0) {
-      if (iarg + 1 >= narg)
-        error->all(FLERR, "Illegal {} command: deposit expects freeze or contact", cmd);
-      if (strcmp(arg[iarg + 1], "freeze") == 0)
-        deposit_mode = DEPOSIT_FREEZE;
-      else if (strcmp(arg[iarg + 1], "contact") == 0)
-        deposit_mode = DEPOSIT_CONTACT;
-      else
-        error->all(FLERR, "{} deposit must be freeze or contact, got {}", STYLE, arg[iarg + 1]);
+      deposit_mode = either(key, iarg + 1, "freeze", "contact") ? DEPOSIT_FREEZE : DEPOSIT_CONTACT;
       iarg += 2;
     } else if (strcmp(key, "hmin") == 0) {
       deposit_gap = positive(key, iarg + 1);
@@ -141,25 +148,16 @@ FixEPDIntegrate::FixEPDIntegrate(LAMMPS *lmp, int narg, char **arg) :
       log_name = arg[iarg + 1];
       iarg += 2;
     } else if (strcmp(key, "inertia") == 0) {
-      if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: inertia expects yes or no", cmd);
-      inertia = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
+      inertia = yes_no(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "max_move") == 0) {
       max_move_user = positive(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "substep") == 0) {
-      if (iarg + 1 >= narg) error->all(FLERR, "Illegal {} command: substep expects yes or no", cmd);
-      substep = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
+      substep = yes_no(key, iarg + 1);
       iarg += 2;
     } else if (strcmp(key, "capture") == 0) {
-      if (iarg + 1 >= narg)
-        error->all(FLERR, "Illegal {} command: capture expects catch or resolve", cmd);
-      if (strcmp(arg[iarg + 1], "catch") == 0)
-        catch_captures = true;
-      else if (strcmp(arg[iarg + 1], "resolve") == 0)
-        catch_captures = false;
-      else
-        error->all(FLERR, "{} capture must be catch or resolve, got {}", STYLE, arg[iarg + 1]);
+      catch_captures = either(key, iarg + 1, "catch", "resolve");
       iarg += 2;
     } else if (strcmp(key, "cg_tol") == 0) {
       cg_tol = positive(key, iarg + 1);
@@ -438,7 +436,9 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
   for (int i = 0; i < nlocal; i++)
     for (int d = 0; d < 3; d++) fheld[i][d] = fstiff[i][d] = fext[i][d];
   couplings.clear();
-  if (!midpoint) lubricated.clear();
+  // The pairs of the Brownian forces, at the step's start (with Brownian motion only).
+  const bool keep_lubricated = !midpoint && temperature > 0.0;
+  lubricated.clear();
   const epd::PairLubrication lub = lubricate ? lubricate->lubrication() : epd::PairLubrication();
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
@@ -459,7 +459,7 @@ void FixEPDIntegrate::assemble(double **x, bool midpoint)
     if (!lubricate || !lubricate->acts_on_types(type[i], type[j])) continue;
     if (!lub.acts(radius[i], radius[j], gap)) continue;
     const double beta = lub.resistance(radius[i], radius[j], gap);
-    if (!midpoint) lubricated.push_back({i, j, beta, {n[0], n[1], n[2]}});
+    if (keep_lubricated) lubricated.push_back({i, j, beta, {n[0], n[1], n[2]}});
     double *a = resistance[i];
     a[0] += beta * n[0] * n[0];
     a[1] += beta * n[1] * n[1];
@@ -1160,7 +1160,7 @@ void FixEPDIntegrate::project_held_gaps(double dt)
   const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
   double **x = atom->x;
   const double *radius = atom->radius;
-  std::vector<double> shift;
+  std::vector<double> &shift = held_shift;
   for (int sweep = 0; sweep < 3; sweep++) {
     forward_vec3(disp);
     shift.assign(3 * (size_t) nall, 0.0);

@@ -124,6 +124,7 @@ class FixEPDIntegrate : public Fix {
   std::vector<epd::Coupling> lubricated;    // every lubricated pair of a free atom at the step's
                                             // start (any partner): the pairs of Brownian forces
   std::vector<epd::Contact> contacts;       // contact constraints (held and candidates)
+  std::vector<double> held_shift;           // project_held_gaps: the moves of the projection
   epd::StepSolver solver;
 
   // communication of the solver's flat per-atom arrays
