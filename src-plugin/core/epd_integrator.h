@@ -115,12 +115,22 @@ struct ExponentialStep {
     from_eigen(ge, v);
   }
 
+  // In the eigenbasis and back. A diagonal resistance (most atoms: nothing anisotropic in reach)
+  // has q = I, whose products are the copies themselves: skipped.
   void to_eigen(const double in[3], double out[3]) const
   {
+    if (diagonal) {
+      for (int k = 0; k < 3; k++) out[k] = in[k];
+      return;
+    }
     for (int k = 0; k < 3; k++) out[k] = q[0][k] * in[0] + q[1][k] * in[1] + q[2][k] * in[2];
   }
   void from_eigen(const double in[3], double out[3]) const
   {
+    if (diagonal) {
+      for (int i = 0; i < 3; i++) out[i] = in[i];
+      return;
+    }
     for (int i = 0; i < 3; i++) out[i] = q[i][0] * in[0] + q[i][1] * in[1] + q[i][2] * in[2];
   }
 

@@ -613,6 +613,12 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
   // Terminal velocities (of the forces with held adhesion cancelled) anticipate a change of
   // speed. A capture under way ends within the step (the contact catches it): what follows is
   // the motion of the captured pair, so the capturing attraction is left out of them too.
+  // An atom resting on the deposit or the electrode (deposit contact) moves as its contacts let
+  // it: the terminal velocity of its own forces (the field pressing it on) says nothing, neither
+  // for its own bounds nor for the closing speed of a capture it takes part in.
+  for (int i = 0; i < nlocal; i++)
+    if (on_deposit[i])
+      for (int d = 0; d < 3; d++) vterm[i][d] = v[i][d];
   forward_vec3(vterm);
   capture_closing.assign(near.size(), 0.0);
   double **fcap = half;    // scratch: the capturing attraction on each atom
@@ -653,11 +659,6 @@ double FixEPDIntegrate::step_limit(bool at_run_start)
       }
     }
   }
-  // An atom resting on the deposit or the electrode (deposit contact) moves as its contacts let
-  // it: the terminal velocity of its own forces (the field pressing it on) says nothing.
-  for (int i = 0; i < nlocal; i++)
-    if (on_deposit[i] && fcap[i][0] == 0.0 && fcap[i][1] == 0.0 && fcap[i][2] == 0.0)
-      for (int d = 0; d < 3; d++) vterm[i][d] = v[i][d];
   forward_vec3(vterm);
   forward_vec3(vbound);
   v = vbound;    // from here on the bounds follow vbound
