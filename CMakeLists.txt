@@ -45,6 +45,63 @@ target_link_libraries(epd_algorithm_tests PRIVATE epd_core)
 target_compile_options(epd_algorithm_tests PRIVATE -Wall -Wextra)
 add_test(NAME epd_algorithm_tests COMMAND epd_algorithm_tests)
 
+# --- LIGGGHTS 3.8 host: build/liggghts-epd --------------------------------------------------------
+# Debian's liggghts + libliggghts-dev (headers in include/liggghts, -lliggghts) with Open MPI's
+# mpicxx (openmpi-bin, libopenmpi-dev). Never the mpich of the LAMMPS wheel: LIGGGHTS is built
+# with Open MPI. Skipped with a message when any part is missing.
+option(EPD_BUILD_LIGGGHTS "Build build/liggghts-epd when LIGGGHTS and Open MPI are found" ON)
+if(EPD_BUILD_LIGGGHTS)
+  find_path(LIGGGHTS_INCLUDE_DIR lammps.h PATH_SUFFIXES liggghts NO_DEFAULT_PATH
+            PATHS /usr/include /usr/local/include ${LIGGGHTS_ROOT}/include)
+  find_library(LIGGGHTS_LIBRARY liggghts HINTS ${LIGGGHTS_ROOT}/lib)
+  find_program(EPD_OPENMPI_CXX NAMES mpicxx.openmpi mpic++.openmpi mpicxx
+               PATHS /usr/bin NO_DEFAULT_PATH)
+  set(epd_liggghts_missing "")
+  if(NOT LIGGGHTS_INCLUDE_DIR OR NOT EXISTS ${LIGGGHTS_INCLUDE_DIR}/pair_gran.h)
+    list(APPEND epd_liggghts_missing "LIGGGHTS headers (libliggghts-dev)")
+  endif()
+  if(NOT LIGGGHTS_LIBRARY)
+    list(APPEND epd_liggghts_missing "libliggghts (liggghts)")
+  endif()
+  if(EPD_OPENMPI_CXX)
+    execute_process(COMMAND ${EPD_OPENMPI_CXX} --showme:version OUTPUT_VARIABLE epd_ompi_version
+                    ERROR_VARIABLE epd_ompi_version RESULT_VARIABLE epd_ompi_rc)
+  endif()
+  if(NOT EPD_OPENMPI_CXX OR NOT epd_ompi_version MATCHES "Open MPI")
+    list(APPEND epd_liggghts_missing "Open MPI's mpicxx (openmpi-bin, libopenmpi-dev)")
+  endif()
+  if(epd_liggghts_missing)
+    string(REPLACE ";" ", " epd_liggghts_missing "${epd_liggghts_missing}")
+    message(STATUS "LIGGGHTS host skipped: no ${epd_liggghts_missing}; build/liggghts-epd is "
+                   "not built (apt-get install liggghts libliggghts-dev openmpi-bin libopenmpi-dev)")
+  else()
+    execute_process(COMMAND ${EPD_OPENMPI_CXX} --showme:incdirs OUTPUT_VARIABLE epd_ompi_inc
+                    OUTPUT_STRIP_TRAILING_WHITESPACE)
+    execute_process(COMMAND ${EPD_OPENMPI_CXX} --showme:libdirs OUTPUT_VARIABLE epd_ompi_libdirs
+                    OUTPUT_STRIP_TRAILING_WHITESPACE)
+    execute_process(COMMAND ${EPD_OPENMPI_CXX} --showme:libs OUTPUT_VARIABLE epd_ompi_libs
+                    OUTPUT_STRIP_TRAILING_WHITESPACE)
+    separate_arguments(epd_ompi_inc)
+    separate_arguments(epd_ompi_libdirs)
+    separate_arguments(epd_ompi_libs)
+    add_executable(liggghts-epd
+      src-plugin/liggghts/liggghts_epd_main.cpp
+      src-plugin/liggghts/epd_liggghts_common.cpp
+      src-plugin/liggghts/pair_epd_gap_liggghts.cpp
+      src-plugin/liggghts/pair_epd_styles_liggghts.cpp
+      src-plugin/liggghts/fix_epd_field_liggghts.cpp)
+    target_link_libraries(liggghts-epd PRIVATE epd_core ${LIGGGHTS_LIBRARY} ${epd_ompi_libs})
+    target_include_directories(liggghts-epd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/liggghts)
+    target_include_directories(liggghts-epd SYSTEM PRIVATE ${LIGGGHTS_INCLUDE_DIR} ${epd_ompi_inc})
+    # MPI's C API only (LIGGGHTS uses no MPI C++ bindings)
+    target_compile_definitions(liggghts-epd PRIVATE OMPI_SKIP_MPICXX=1)
+    target_link_directories(liggghts-epd PRIVATE ${epd_ompi_libdirs})
+    target_compile_options(liggghts-epd PRIVATE -Wall -Wextra -Wno-unused-parameter)
+    set_target_properties(liggghts-epd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+    message(STATUS "LIGGGHTS host: build/liggghts-epd (${LIGGGHTS_LIBRARY}, ${EPD_OPENMPI_CXX})")
+  endif()
+endif()
+
 if(NOT EPD_BUILD_PLUGIN)
   return()
 endif()

@@ -68,14 +68,11 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
       if (iarg + 2 >= narg)
         error->all(FLERR, "Illegal fix epd/field command: wall expects FACE COORD");
       const char *face = arg[iarg + 1];
-      static const char *const faces[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
-      int which = -1;
-      for (int k = 0; k < 6; k++)
-        if (strcmp(face, faces[k]) == 0) which = k;
+      const int which = epd::wall_face_index(face);
       if (which < 0)
         error->all(FLERR, "{} wall face must be one of xlo xhi ylo yhi zlo zhi, got {}", STYLE,
                    face);
-      Wall w{which / 2, (which % 2 == 0) ? 1 : -1, number("wall", iarg + 2)};
+      const Wall w = epd::electrode_wall(which, number("wall", iarg + 2));
       for (const Wall &other : walls)
         if (other.dim == w.dim && other.side == w.side)
           error->all(FLERR, "{} wall {} is given twice", STYLE, face);
@@ -174,24 +171,6 @@ void FixEPDField::check_particles_and_bounds()
                                           wall_lub.gap_floor, largest));
 }
 
-// The error message of a number that is not finite in the forces or the velocity of atom i,
-// or "" if all are finite.
-std::string FixEPDField::non_finite(int i, const epd::FieldForces &ff,
-                                    const double wall_force[3]) const
-{
-  const double *v = atom->v[i], *f = atom->f[i];
-  if (epd::all_finite(v, 3) && epd::all_finite(f, 3)) return "";
-  const char *term = !epd::all_finite(v, 3)            ? "velocity"
-                     : !epd::all_finite(ff.field, 3)   ? "field force"
-                     : !epd::all_finite(ff.drag, 3)    ? "Stokes drag"
-                     : !epd::all_finite(ff.gravity, 3) ? "gravity + buoyancy"
-                     : !epd::all_finite(wall_force, 3) ? "wall lubrication force"
-                                                       : "total force (pair styles and fixes)";
-  const double *bad = (term[0] == 'v') ? v : f;
-  return fmt::format("{}: atom {} has a non-finite {} at step {} ({} {} {})", STYLE, atom->tag[i],
-                     term, update->ntimestep, bad[0], bad[1], bad[2]);
-}
-
 void FixEPDField::setup(int vflag)
 {
   post_force(vflag);
@@ -218,36 +197,20 @@ void FixEPDField::post_force(int /*vflag*/)
     bad_tag = atom->tag[i];
     bad_message = message;
   };
+  const epd::FieldTerms terms{params, wall_lub, walls, wall_lubrication_on, resistances_elsewhere};
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    const epd::ParticleDefect defect = epd::particle_defect(radius[i], rmass[i]);
-    if (defect != epd::ParticleDefect::None) {
-      flag(i, EPD::particle_error(STYLE, atom->tag[i], radius[i], rmass[i], defect) +
+    const epd::FieldAtomResult result =
+        epd::apply_field_terms(terms, x[i], v[i], f[i], radius[i], rmass[i], sums_local);
+    if (result.defect != epd::ParticleDefect::None)
+      flag(i, EPD::particle_error(STYLE, atom->tag[i], radius[i], rmass[i], result.defect) +
                   fmt::format(" at step {}", update->ntimestep));
-      continue;
+    else if (result.non_finite) {
+      const double *bad = result.bad_velocity() ? v[i] : f[i];
+      flag(i,
+           fmt::format("{}: atom {} has a non-finite {} at step {} ({} {} {})", STYLE, atom->tag[i],
+                       result.non_finite, update->ntimestep, bad[0], bad[1], bad[2]));
     }
-    const epd::FieldForces ff = epd::field_forces(params, radius[i], rmass[i], v[i]);
-    double wall_force[3] = {0.0, 0.0, 0.0};
-    bool near_wall = false;
-    for (const Wall &w : walls) {
-      const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
-      if (!wall_lubrication_on || !wall_lub.acts(radius[i], gap)) continue;
-      near_wall = true;
-      wall_force[w.dim] -= wall_lub.resistance(radius[i], gap) * v[i][w.dim];
-    }
-    for (int d = 0; d < 3; d++) {
-      if (resistances_elsewhere)
-        f[i][d] += ff.field[d] + ff.gravity[d];
-      else
-        f[i][d] =
-            (f[i][d] + ff.field[d] + ff.drag[d] + ff.gravity[d] + wall_force[d]) * ff.inertia_ratio;
-      sums_local[d] += ff.field[d];
-      sums_local[3 + d] += ff.drag[d];
-      sums_local[6 + d] += ff.gravity[d];
-      sums_local[9 + d] += wall_force[d];
-    }
-    if (near_wall) sums_local[12] += 1.0;
-    flag(i, non_finite(i, ff, wall_force));
   }
   EPD::stop_at_lowest(lmp, bad_tag, bad_message);
 }

@@ -10,6 +10,7 @@ FixStyle(epd/field,FixEPDField);
 #ifndef LMP_FIX_EPD_FIELD_H
 #define LMP_FIX_EPD_FIELD_H
 
+#include "epd_host_loops.h"
 #include "epd_physics.h"
 #include "fix.h"
 
@@ -28,11 +29,7 @@ class FixEPDField : public Fix {
   double compute_vector(int) override;
 
   // One electrode plane: dimension, side (+1 for a lo face, -1 for hi) and coordinate.
-  struct Wall {
-    int dim;
-    int side;
-    double coord;
-  };
+  using Wall = epd::ElectrodeWall;
 
   // For fix epd/integrate, which treats drag, wall lubrication and added mass itself.
   const epd::FieldParameters &field_parameters() const { return params; }
@@ -45,7 +42,7 @@ class FixEPDField : public Fix {
   epd::WallLubrication wall_lub;
   std::vector<Wall> walls;
 
-  enum { NSUM = 13 };
+  enum { NSUM = epd::kFieldSums };
   double sums_local[NSUM], sums[NSUM];
   bool sums_current;
   // With fix epd/integrate the resistances and the inertia are integrated there: this fix then
@@ -54,7 +51,6 @@ class FixEPDField : public Fix {
   bool wall_lubrication_on;    // `wall_lubrication no` keeps the electrode, drops Eq 19
 
   void check_particles_and_bounds();
-  std::string non_finite(int i, const epd::FieldForces &ff, const double wall_force[3]) const;
 };
 
 }    // namespace LAMMPS_NS

@@ -8,6 +8,7 @@
 #ifndef LMP_PAIR_EPD_GAP_BASE_H
 #define LMP_PAIR_EPD_GAP_BASE_H
 
+#include "epd_host_loops.h"
 #include "epd_physics.h"
 
 #include "atom.h"
@@ -56,48 +57,24 @@ class PairEPDGapBase : public Pair {
   // Gap of a pair, and whether it is inside the cut-off (inline: it runs once per listed pair).
   bool gap_in_range(double ri, double rj, double rsq, double &r, double &gap) const
   {
-    const double reach = ri + rj + epd::pair_cutoff_gap(ri, rj, cutoff_factor);
-    // Coincident centres have no line of centres: such a pair exerts no force.
-    if (rsq > reach * reach || rsq == 0.0) return false;
-    r = sqrt(rsq);
-    gap = epd::surface_gap(r, ri, rj);
-    return true;
+    return epd::pair_in_range(ri, rj, rsq, cutoff_factor, r, gap);
   }
 
-  // The pair loop of the styles: for each pair of the half list within the cut-off of its gap,
-  // fpair = fn(i, j, del, rsq, r, gap, evdwl) with del = x_i - x_j (evdwl to be set when eflag);
-  // adds fpair*del to atom i and its opposite to j (newton rules) and tallies energy and virial.
-  // The force on i is summed over its neighbours first and added to f[i] once.
+  // The pair loop of the styles (epd::compute_gap_pairs, shared with the LIGGGHTS adapters) on
+  // this style's half list, tallying energy and virial: fpair = fn(i, j, del, rsq, r, gap, evdwl).
   template <class PairFn> void compute_pairs(int eflag, int vflag, PairFn fn)
   {
     ev_init(eflag, vflag);
-    double **x = atom->x;
-    double **f = atom->f;
-    const double *radius = atom->radius;
     const int nlocal = atom->nlocal;
     const int newton_pair = force->newton_pair;
-    for (int ii = 0; ii < list->inum; ii++) {
-      const int i = list->ilist[ii];
-      const double xi[3] = {x[i][0], x[i][1], x[i][2]};
-      const double ri = radius[i];
-      const int *jlist = list->firstneigh[i];
-      const int jnum = list->numneigh[i];
-      double fi[3] = {0.0, 0.0, 0.0};
-      for (int jj = 0; jj < jnum; jj++) {
-        const int j = jlist[jj] & NEIGHMASK;
-        const double del[3] = {xi[0] - x[j][0], xi[1] - x[j][1], xi[2] - x[j][2]};
-        const double rsq = del[0] * del[0] + del[1] * del[1] + del[2] * del[2];
-        double r, gap;
-        if (!gap_in_range(ri, radius[j], rsq, r, gap)) continue;
-        double evdwl = 0.0;
-        const double fpair = fn(i, j, del, rsq, r, gap, evdwl);
-        for (int d = 0; d < 3; d++) fi[d] += del[d] * fpair;
-        if (newton_pair || j < nlocal)
-          for (int d = 0; d < 3; d++) f[j][d] -= del[d] * fpair;
-        if (evflag) ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, del[0], del[1], del[2]);
-      }
-      for (int d = 0; d < 3; d++) f[i][d] += fi[d];
-    }
+    const epd::HalfListView half{list->inum, list->ilist, list->numneigh, list->firstneigh,
+                                 NEIGHMASK};
+    const epd::PairAtomsView atoms{atom->x, atom->f, atom->radius, nlocal, newton_pair != 0};
+    epd::compute_gap_pairs(half, atoms, cutoff_factor, evflag != 0, fn,
+                           [&](int i, int j, double evdwl, double fpair, const double *del) {
+                             ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, del[0], del[1],
+                                      del[2]);
+                           });
     if (vflag_fdotr) virial_fdotr_compute();
   }
 
@@ -107,14 +84,11 @@ class PairEPDGapBase : public Pair {
   // pair.
   template <class LawOf> void compute_surface_force(int eflag, int vflag, LawOf law_of)
   {
-    const double *radius = atom->radius;
     const int *type = atom->type;
+    auto law_of_atoms = [&](int i, int j) { return law_of(type[i], type[j]); };
     compute_pairs(eflag, vflag,
-                  [&](int i, int j, const double *, double, double r, double gap, double &evdwl) {
-                    const auto law = law_of(type[i], type[j]);
-                    if (eflag) evdwl = surface_energy(law, radius[i], radius[j], gap);
-                    return law.force_over_r(radius[i], radius[j], gap, r);
-                  });
+                  epd::surface_force_pair(law_of_atoms, atom->radius, cutoff_factor, eflag != 0,
+                                          offset_flag != 0));
   }
 
   template <class Law>
@@ -125,14 +99,8 @@ class PairEPDGapBase : public Pair {
     double r, gap;
     if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) return 0.0;
     fforce = law.force_over_r(radius[i], radius[j], gap, r);
-    return surface_energy(law, radius[i], radius[j], gap);
-  }
-
-  template <class Law> double surface_energy(const Law &law, double ri, double rj, double gap) const
-  {
-    double e = law.energy(ri, rj, gap);
-    if (offset_flag) e -= law.energy(ri, rj, epd::pair_cutoff_gap(ri, rj, cutoff_factor));
-    return e;
+    return epd::shifted_surface_energy(law, radius[i], radius[j], gap, cutoff_factor,
+                                       offset_flag != 0);
   }
 
   // Per-pair parameters in restart files (after setflag), to be written by derived styles.

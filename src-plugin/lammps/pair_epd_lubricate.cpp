@@ -62,14 +62,7 @@ void PairEPDLubricate::compute(int eflag, int vflag)
     ev_init(eflag, vflag);
     return;
   }
-  double **v = atom->v;
-  const double *radius = atom->radius;
-  const epd::PairLubrication lub{viscosity, cutoff_factor, gap_floor};
-  compute_pairs(eflag, vflag,
-                [&](int i, int j, const double *del, double rsq, double, double gap, double &) {
-                  const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
-                  return lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
-                });
+  compute_pairs(eflag, vflag, epd::LubricationPair{lubrication(), atom->v, atom->radius});
 }
 
 double PairEPDLubricate::single(int i, int j, int /*itype*/, int /*jtype*/, double rsq,
@@ -77,14 +70,11 @@ double PairEPDLubricate::single(int i, int j, int /*itype*/, int /*jtype*/, doub
 {
   fforce = 0.0;
   double **x = atom->x;
-  double **v = atom->v;
-  const double *radius = atom->radius;
-  double r, gap;
-  if (!gap_in_range(radius[i], radius[j], rsq, r, gap)) return 0.0;
-  const epd::PairLubrication lub{viscosity, cutoff_factor, gap_floor};
+  double r, gap, no_energy;
+  if (!gap_in_range(atom->radius[i], atom->radius[j], rsq, r, gap)) return 0.0;
   const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-  const double dv[3] = {v[i][0] - v[j][0], v[i][1] - v[j][1], v[i][2] - v[j][2]};
-  fforce = lub.force_over_r_vector(radius[i], radius[j], gap, del, dv, rsq);
+  fforce =
+      epd::LubricationPair{lubrication(), atom->v, atom->radius}(i, j, del, rsq, r, gap, no_energy);
   return 0.0;
 }
 

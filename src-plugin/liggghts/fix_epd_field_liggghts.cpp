@@ -1,0 +1,202 @@
+#include "fix_epd_field_liggghts.h"
+
+#include "epd_liggghts_common.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "modify.h"
+#include "update.h"
+
+#include <cmath>
+#include <cstring>
+#include <mpi.h>
+
+using namespace LAMMPS_NS;
+using namespace LAMMPS_NS::LigEPD;
+using namespace FixConst;
+
+static const char *const STYLE = "Fix epd/field";
+static const char *const COMMAND = "fix epd/field";
+
+FixField::FixField(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), wall_lubrication_on(true), resistances_elsewhere(false),
+    sums_current(false)
+{
+  vector_flag = 1;
+  size_vector = epd::kFieldSums;
+  global_freq = 1;
+  extvector = 1;
+  for (double &s : sums) s = 0.0;
+  for (double &s : sums_local) s = 0.0;
+
+  // Keyword -> (count of numbers, where they go, whether they must be > 0 / >= 0).
+  struct NumberKey {
+    const char *key;
+    int count;
+    double *target;
+    int sign;    // 0: any, 1: > 0, 2: >= 0
+    bool required;
+    bool seen;
+  };
+  NumberKey keys[] = {
+      {"efield", 3, params.efield, 0, true, false},
+      {"zeta", 1, &params.zeta, 0, true, false},
+      {"viscosity", 1, &params.viscosity, 1, true, false},
+      {"permittivity", 1, &params.rel_permittivity, 1, true, false},
+      {"kappa", 1, &params.kappa, 1, false, false},
+      {"gravity", 3, params.gravity, 0, false, false},
+      {"fluid_density", 1, &params.fluid_density, 2, false, false},
+      {"wall_cutoff", 1, &wall_lub.cutoff_factor, 1, false, false},
+      {"wall_hmin", 1, &wall_lub.gap_floor, 1, false, false},
+  };
+  int iarg = 3;
+  while (iarg < narg) {
+    const char *key = arg[iarg];
+    NumberKey *found = nullptr;
+    for (NumberKey &k : keys)
+      if (strcmp(key, k.key) == 0) found = &k;
+    if (found) {
+      for (int d = 0; d < found->count; d++)
+        found->target[d] = found->sign == 0 ? number(lmp, COMMAND, key, narg, arg, iarg + 1 + d)
+                                            : positive(lmp, COMMAND, STYLE, key, narg, arg,
+                                                       iarg + 1 + d, found->sign == 2);
+      found->seen = true;
+      iarg += 1 + found->count;
+    } else if (strcmp(key, "wall") == 0) {
+      parse_wall(narg, arg, iarg);
+      iarg += 3;
+    } else if (strcmp(key, "wall_lubrication") == 0) {
+      wall_lubrication_on = yes_no(lmp, COMMAND, key, narg, arg, iarg + 1);
+      iarg += 2;
+    } else {
+      fail(lmp, FLERR, text("Unknown fix epd/field keyword: ", key));
+    }
+  }
+  for (const NumberKey &k : keys)
+    if (k.required && !k.seen)
+      fail(lmp, FLERR, text("Illegal fix epd/field command: missing required keyword ", k.key));
+  wall_lub.viscosity = params.viscosity;
+  require_si_and_spheres(lmp, STYLE);
+}
+
+void FixField::parse_wall(int narg, char **arg, int iarg)
+{
+  if (iarg + 2 >= narg) fail(lmp, FLERR, "Illegal fix epd/field command: wall expects FACE COORD");
+  const char *face = arg[iarg + 1];
+  const int which = epd::wall_face_index(face);
+  if (which < 0)
+    fail(lmp, FLERR, text(STYLE, " wall face must be one of xlo xhi ylo yhi zlo zhi, got ", face));
+  const epd::ElectrodeWall w =
+      epd::electrode_wall(which, number(lmp, COMMAND, "wall", narg, arg, iarg + 2));
+  for (const epd::ElectrodeWall &other : walls)
+    if (other.dim == w.dim && other.side == w.side)
+      fail(lmp, FLERR, text(STYLE, " wall ", face, " is given twice"));
+  if (domain->periodicity[w.dim])
+    fail(lmp, FLERR,
+         text(STYLE, " wall ", face, " requires a non-periodic ", "xyz"[w.dim], " dimension"));
+  walls.push_back(w);
+}
+
+int FixField::setmask()
+{
+  return POST_FORCE;
+}
+
+void FixField::init()
+{
+  require_si_and_spheres(lmp, STYLE);
+  for (const epd::ElectrodeWall &w : walls)
+    if (domain->periodicity[w.dim])
+      fail(lmp, FLERR, text(STYLE, " wall requires a non-periodic ", "xyz"[w.dim], " dimension"));
+  resistances_elsewhere = modify->n_fixes_style("epd/integrate") > 0;
+  check_particles_and_bounds();
+
+  // The added-mass rescaling must see every force: warn if a later fix still adds some.
+  if (params.fluid_density > 0.0 && !resistances_elsewhere) {
+    bool after = false;
+    for (int k = 0; k < modify->nfix; k++) {
+      if (modify->fix[k] == this)
+        after = true;
+      else if (after && (modify->fmask[k] & POST_FORCE) && comm->me == 0)
+        error->warning(FLERR, text(STYLE, " ", id, ": fix ", modify->fix[k]->id,
+                                   " adds forces after the added-mass rescaling; define it "
+                                   "before fix ",
+                                   id)
+                                  .c_str());
+    }
+  }
+}
+
+// Refuses atoms of the group the model cannot take, and parameters whose forces or resistances
+// overflow for the largest particle of the group (see epd_checks.h).
+void FixField::check_particles_and_bounds()
+{
+  auto in_group = [&](int i) { return (atom->mask[i] & groupbit) != 0; };
+  require_extended_particles(lmp, STYLE, in_group);
+  double rmax, mmax;
+  max_radius_and_mass(lmp, in_group, rmax, mmax);
+  const std::string largest = text("largest radius ", rmax, " m");
+  require_within_limit(lmp, STYLE, "the field force q_eff E", epd::field_force_bound(params, rmax),
+                       epd::kForceLimit, "N",
+                       text("zeta = ", params.zeta, " V, |E| = ",
+                            std::hypot(params.efield[0], params.efield[1], params.efield[2]),
+                            " V/m, permittivity ", params.rel_permittivity, ", ", largest));
+  require_within_limit(lmp, STYLE, "gravity + buoyancy",
+                       epd::gravity_force_bound(params, rmax, mmax), epd::kForceLimit, "N",
+                       text("largest mass ", mmax, " kg, fluid_density ", params.fluid_density,
+                            " kg/m^3, ", largest));
+  require_within_limit(lmp, STYLE, "the Stokes drag resistance",
+                       epd::stokes_resistance(params.viscosity, rmax), epd::kResistanceLimit,
+                       "kg/s", text("viscosity ", params.viscosity, " Pa s, ", largest));
+  if (!walls.empty() && wall_lubrication_on)
+    require_within_limit(lmp, STYLE, "the wall lubrication resistance at wall_hmin",
+                         epd::wall_resistance_bound(wall_lub, rmax), epd::kResistanceLimit, "kg/s",
+                         text("viscosity ", params.viscosity, " Pa s, wall_hmin ",
+                              wall_lub.gap_floor, " m, ", largest));
+}
+
+void FixField::setup(int vflag)
+{
+  post_force(vflag);
+}
+
+void FixField::post_force(int)
+{
+  for (double &s : sums_local) s = 0.0;
+  sums_current = false;
+  const epd::FieldTerms terms{params, wall_lub, walls, wall_lubrication_on, resistances_elsewhere};
+  // The first problem (lowest ID) on this rank; all ranks stop together after the loop.
+  int bad_tag = 0;
+  std::string bad_message;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(atom->mask[i] & groupbit)) continue;
+    double *v = atom->v[i], *f = atom->f[i];
+    const double radius = atom->radius[i], mass = atom->rmass[i];
+    const epd::FieldAtomResult result =
+        epd::apply_field_terms(terms, atom->x[i], v, f, radius, mass, sums_local);
+    if (bad_tag != 0 && atom->tag[i] >= bad_tag) continue;
+    if (result.defect != epd::ParticleDefect::None) {
+      bad_tag = atom->tag[i];
+      bad_message = particle_error(STYLE, bad_tag, radius, mass, result.defect) +
+                    text(" at step ", update->ntimestep);
+    } else if (result.non_finite) {
+      const double *bad = result.bad_velocity() ? v : f;
+      bad_tag = atom->tag[i];
+      bad_message =
+          text(STYLE, ": atom ", bad_tag, " has a non-finite ", result.non_finite, " at step ",
+               update->ntimestep, " (", bad[0], " ", bad[1], " ", bad[2], ")");
+    }
+  }
+  stop_at_lowest(lmp, bad_tag, bad_message);
+}
+
+double FixField::compute_vector(int n)
+{
+  if (!sums_current) {
+    MPI_Allreduce(sums_local, sums, epd::kFieldSums, MPI_DOUBLE, MPI_SUM, world);
+    sums_current = true;
+  }
+  return sums[n];
+}
