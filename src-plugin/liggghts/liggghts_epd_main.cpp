@@ -17,6 +17,7 @@
 #include "lammps.h"
 #include "modify.h"
 
+#include <cstdio>
 #include <map>
 #include <mpi.h>
 #include <string>
@@ -62,6 +63,8 @@ void register_epd_styles(LAMMPS *lmp)
 int main(int argc, char **argv)
 {
   MPI_Init(&argc, &argv);
+  // Error::one aborts without flushing the screen: line buffering keeps its message in a pipe.
+  setvbuf(stdout, nullptr, _IOLBF, 0);
   auto *lmp = new LAMMPS(argc, argv, MPI_COMM_WORLD);
   register_epd_styles(lmp);
   lmp->input->file();
