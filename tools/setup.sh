@@ -36,6 +36,22 @@ cmake -S . -B build -G Ninja -DCMAKE_MAKE_PROGRAM="$repo/.venv/bin/ninja" \
 cmake --build build >>"$log" 2>&1 || { tail -50 "$log" >&2; exit 1; }
 mv "$log" build/setup.log
 echo "setup: $(ls build/epdplugin.so) built; .venv/bin/lmp loads it via the lammps.plugins entry point"
+# The LIGGGHTS 3.8 host is optional: CMake builds build/liggghts-epd when LIGGGHTS and Open MPI
+# are installed and otherwise says why not; tests/test_liggghts.py is then skipped with that reason.
+if [ -x build/liggghts-epd ]; then
+  echo "setup: build/liggghts-epd built (LIGGGHTS 3.8 with the EPD styles; Open MPI: mpirun.openmpi)"
+else
+  absent=()
+  for package in liggghts libliggghts-dev openmpi-bin libopenmpi-dev; do
+    dpkg -s "$package" >/dev/null 2>&1 || absent+=("$package")
+  done
+  reason=$(grep -o "LIGGGHTS host skipped: .*" build/setup.log | head -1)
+  echo "setup: LIGGGHTS host not built: ${reason:-see build/setup.log}" >&2
+  if [ ${#absent[@]} -gt 0 ]; then
+    echo "setup: absent Debian packages: ${absent[*]} (apt-get install ${absent[*]}; then run" \
+      "this script again); tests/test_liggghts.py skips until then" >&2
+  fi
+fi
 # OVITO's renderer (the 3D pictures of `epd analyze`) needs a Vulkan loader, even in software.
 missing=$(.venv/bin/python -c 'from epd_tools import render; print(render.unavailable() or "")')
 if [ -n "$missing" ]; then
