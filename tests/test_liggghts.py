@@ -124,6 +124,31 @@ def test_two_openmpi_ranks_equal_one(deck, tmp_path):
     assert_close(final_frame(two), final_frame(one), STATE, rtol=1e-12, what=deck)
 
 
+def test_granular_contact_overlay(tmp_path):
+    """pair gran + fix wall/gran under the EPD styles (in.ten_gran): without contacts the state
+    after 100 steps is that of in.ten, on 1 and 2 ranks; pushed into overlap, gran adds its
+    repulsion."""
+    plain, gran, gran2 = tmp_path / "plain", tmp_path / "gran", tmp_path / "gran2"
+    run_deck("liggghts", "in.ten", plain, steps=100, dump_every=100)
+    run_deck("liggghts", "in.ten_gran", gran, steps=100, dump_every=100)
+    run_deck("liggghts", "in.ten_gran", gran2, nprocs=2, steps=100, dump_every=100, py=2)
+    assert_close(final_frame(gran), final_frame(plain), STATE, rtol=1e-12, what="no contact")
+    assert_close(final_frame(gran2), final_frame(plain), STATE, rtol=1e-12, what="2 ranks")
+    # atom 2 moved 100 nm in -x, into atom 1 (gap 36 nm, overlap about 11 nm)
+    data = (DECKS / "data.ten").read_text().replace(
+        "2 1 9.25458e-06 2500 1.6032839e-05", "2 1 9.25458e-06 2500 1.5932839e-05")
+    for work, deck in ((plain, "in.ten"), (gran, "in.ten_gran")):
+        (work / "data.ten").write_text(data)
+        run_deck("liggghts", deck, work, steps=0)
+    a, b = final_frame(plain), final_frame(gran)
+    x = np.column_stack([a["x"], a["y"], a["z"]])
+    normal = (x[1] - x[0]) / np.linalg.norm(x[1] - x[0])
+    push = np.column_stack([b[c] - a[c] for c in FORCES])
+    assert push[1] @ normal > 1e-12, "no contact repulsion of atom 2 from atom 1"
+    assert np.allclose(push[0], -push[1], rtol=1e-6, atol=0.0)
+    assert np.all(push[2:] == 0.0), "gran acted on atoms without contact"
+
+
 def test_restart_continues_as_on_lammps(tmp_path):
     """in.ten to step 50, restart file, 50 more steps from it (settings of the three pair styles
     from the file) on both hosts."""

@@ -55,8 +55,13 @@ double LigEPD::positive(LAMMPS *lmp, const std::string &command, const std::stri
 bool LigEPD::yes_no(LAMMPS *lmp, const std::string &command, const std::string &keyword, int narg,
                     char **arg, int index)
 {
-  if (index < narg && strcmp(arg[index], "yes") == 0) return true;
-  if (index < narg && strcmp(arg[index], "no") == 0) return false;
+  // The words of LAMMPS's utils::logical
+  static const char *const yes[] = {"yes", "on", "true", "1"}, *const no[] = {"no", "off", "false",
+                                                                              "0"};
+  for (int k = 0; k < 4 && index < narg; k++) {
+    if (strcmp(arg[index], yes[k]) == 0) return true;
+    if (strcmp(arg[index], no[k]) == 0) return false;
+  }
   fail(lmp, FLERR, text("Illegal ", command, " command: ", keyword, " expects yes or no"));
 }
 
