@@ -87,11 +87,10 @@ if(EPD_BUILD_LIGGGHTS)
     add_executable(liggghts-epd
       src-plugin/liggghts/liggghts_epd_main.cpp
       src-plugin/liggghts/epd_liggghts_common.cpp
-      src-plugin/liggghts/pair_epd_gap_liggghts.cpp
-      src-plugin/liggghts/pair_epd_styles_liggghts.cpp
       src-plugin/liggghts/fix_epd_field_liggghts.cpp)
     target_link_libraries(liggghts-epd PRIVATE epd_core ${LIGGGHTS_LIBRARY} ${epd_ompi_libs})
-    target_include_directories(liggghts-epd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/liggghts)
+    target_include_directories(liggghts-epd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/liggghts
+                                                    ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/shared)
     target_include_directories(liggghts-epd SYSTEM PRIVATE ${LIGGGHTS_INCLUDE_DIR} ${epd_ompi_inc})
     # MPI's C API only (LIGGGHTS uses no MPI C++ bindings)
     target_compile_definitions(liggghts-epd PRIVATE OMPI_SKIP_MPICXX=1)
@@ -145,14 +144,11 @@ message(STATUS "MPI headers: ${epd_mpi_include}")
 add_library(epdplugin MODULE
   src-plugin/lammps/epd_plugin.cpp
   src-plugin/lammps/epd_lammps_common.cpp
-  src-plugin/lammps/pair_epd_gap_base.cpp
-  src-plugin/lammps/pair_epd_lubricate.cpp
-  src-plugin/lammps/pair_epd_vdw.cpp
-  src-plugin/lammps/pair_epd_yukawa.cpp
   src-plugin/lammps/fix_epd_field.cpp
   src-plugin/lammps/fix_epd_integrate.cpp)
 target_link_libraries(epdplugin PRIVATE epd_core)
 target_include_directories(epdplugin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/lammps
+                                             ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/shared
                                              ${LAMMPS_HEADERS} ${epd_mpi_include})
 target_compile_definitions(epdplugin PRIVATE LAMMPS_${LAMMPS_SIZES})
 target_compile_options(epdplugin PRIVATE -Wall -Wextra -Wno-unused-parameter)

@@ -1,8 +1,12 @@
 #include "epd_lammps_common.h"
 
+#include "epd_host_checks.h"
+
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "modify.h"
+#include "neighbor.h"
 #include "update.h"
 #include "utils.h"
 
@@ -11,63 +15,80 @@
 #include <mpi.h>
 
 using namespace LAMMPS_NS;
+using EPD::LammpsHost;
+
+const char *const LammpsHost::comm_velocity_command = "comm_modify vel yes";
+
+void LammpsHost::fail(LAMMPS *lmp, const char *file, int line, const std::string &message)
+{
+  lmp->error->all(file, line, message);
+}
+
+bool LammpsHost::is_number(const char *word)
+{
+  return utils::is_double(word);
+}
+
+double LammpsHost::numeric(LAMMPS *lmp, const char *word)
+{
+  return utils::numeric(FLERR, word, false, lmp);
+}
+
+void LammpsHost::bounds(LAMMPS *lmp, const char *word, int ntypes, int &lo, int &hi)
+{
+  utils::bounds(FLERR, word, 1, ntypes, lo, hi, lmp->error);
+}
+
+void LammpsHost::request_half_list(LAMMPS *lmp, Pair *pair)
+{
+  lmp->neighbor->add_request(pair);
+}
+
+bool LammpsHost::logical(LAMMPS *lmp, const std::string &command, const std::string &keyword,
+                         int narg, char **arg, int index)
+{
+  if (index >= narg)
+    fail(lmp, FLERR,
+         epd_host::text("Illegal ", command, " command: ", keyword, " expects yes or no"));
+  return utils::logical(FLERR, arg[index], false, lmp) == 1;
+}
+
+// LAMMPS sends ghost atoms the whole ghost cut-off.
+void LammpsHost::cover_ghosts(LAMMPS *, double) {}
+
+std::vector<Fix *> LammpsHost::fixes_of_style(LAMMPS *lmp, const char *style)
+{
+  return lmp->modify->get_fix_by_style(std::string("^") + style);
+}
 
 double EPD::parse_number(LAMMPS *lmp, const std::string &style, const std::string &keyword,
                          int narg, char **arg, int index)
 {
-  if (index >= narg)
-    lmp->error->all(FLERR, "Illegal {} command: missing value for {}", style, keyword);
-  if (!utils::is_double(arg[index]))
-    lmp->error->all(FLERR, "Illegal {} command: {} expects a number, got '{}'", style, keyword,
-                    arg[index]);
-  return utils::numeric(FLERR, arg[index], false, lmp);
+  return epd_host::parse_number<LammpsHost>(lmp, style, keyword, narg, arg, index);
 }
 
 double EPD::parse_positive(LAMMPS *lmp, const std::string &command, const std::string &style,
                            const std::string &keyword, int narg, char **arg, int index,
                            bool allow_zero)
 {
-  const double value = parse_number(lmp, command, keyword, narg, arg, index);
-  if (!(value > 0.0 || (allow_zero && value == 0.0)))
-    lmp->error->all(FLERR, "{} {} must be {} 0, got {}", style, keyword, allow_zero ? ">=" : ">",
-                    arg[index]);
-  return value;
+  return epd_host::parse_positive<LammpsHost>(lmp, command, style, keyword, narg, arg, index,
+                                              allow_zero);
 }
 
 void EPD::require_si_and_spheres(LAMMPS *lmp, const std::string &style)
 {
-  if (strcmp(lmp->update->unit_style, "si") != 0)
-    lmp->error->all(FLERR, "{} requires units si, not units {}", style, lmp->update->unit_style);
-  if (!lmp->atom->radius_flag || !lmp->atom->rmass_flag)
-    lmp->error->all(FLERR, "{} requires atom attributes radius and rmass (atom_style sphere)",
-                    style);
+  epd_host::require_si_and_spheres<LammpsHost>(lmp, style);
 }
 
 std::vector<double> EPD::max_radius_per_type(LAMMPS *lmp)
 {
-  Atom *atom = lmp->atom;
-  std::vector<double> local(atom->ntypes + 1, 0.0), global(atom->ntypes + 1, 0.0);
-  for (int i = 0; i < atom->nlocal; i++)
-    local[atom->type[i]] = std::max(local[atom->type[i]], atom->radius[i]);
-  MPI_Allreduce(local.data(), global.data(), atom->ntypes + 1, MPI_DOUBLE, MPI_MAX, lmp->world);
-  return global;
+  return epd_host::max_radius_per_type(lmp);
 }
 
 std::string EPD::particle_error(const std::string &style, tagint tag, double radius, double mass,
                                 epd::ParticleDefect defect)
 {
-  switch (defect) {
-    case epd::ParticleDefect::RadiusNotPositive:
-      return fmt::format("{}: atom {} has radius {} <= 0: a point particle, but the EPD model "
-                         "needs extended particles (set its diameter > 0)",
-                         style, tag, radius);
-    case epd::ParticleDefect::RadiusNotFinite:
-      return fmt::format("{}: atom {} has radius {}, not a finite number", style, tag, radius);
-    case epd::ParticleDefect::MassNotPositiveFinite:
-      return fmt::format("{}: atom {} has mass {}, not a finite number > 0", style, tag, mass);
-    default:
-      return fmt::format("{}: atom {} is valid", style, tag);
-  }
+  return epd_host::particle_error(style, tag, radius, mass, defect);
 }
 
 bool EPD::lowest_flagged_atom(LAMMPS *lmp, tagint mine, const double data[2], tagint &tag,
@@ -85,61 +106,24 @@ bool EPD::lowest_flagged_atom(LAMMPS *lmp, tagint mine, const double data[2], ta
 
 void EPD::stop_at_lowest(LAMMPS *lmp, tagint mine, const std::string &message)
 {
-  double local = mine > 0 ? (double) mine : HUGE_VAL, first = HUGE_VAL;
-  MPI_Allreduce(&local, &first, 1, MPI_DOUBLE, MPI_MIN, lmp->world);
-  if (first == HUGE_VAL) return;
-  int owner = (local == first) ? lmp->comm->me : lmp->comm->nprocs, root = 0;
-  MPI_Allreduce(&owner, &root, 1, MPI_INT, MPI_MIN, lmp->world);
-  int length = (lmp->comm->me == root) ? (int) message.size() : 0;
-  MPI_Bcast(&length, 1, MPI_INT, root, lmp->world);
-  std::string text(length, ' ');
-  if (lmp->comm->me == root) text = message;
-  MPI_Bcast(&text[0], length, MPI_CHAR, root, lmp->world);
-  lmp->error->all(FLERR, text);
+  epd_host::stop_at_lowest<LammpsHost>(lmp, mine, message);
 }
 
 void EPD::require_extended_particles(LAMMPS *lmp, const std::string &style,
                                      const std::function<bool(int)> &select)
 {
-  Atom *atom = lmp->atom;
-  tagint mine = 0;
-  double data[2] = {0.0, 0.0}, all[2];
-  for (int i = 0; i < atom->nlocal; i++) {
-    if (!select(i) ||
-        epd::particle_defect(atom->radius[i], atom->rmass[i]) == epd::ParticleDefect::None)
-      continue;
-    if (mine == 0 || atom->tag[i] < mine) {
-      mine = atom->tag[i];
-      data[0] = atom->radius[i];
-      data[1] = atom->rmass[i];
-    }
-  }
-  tagint tag;
-  if (!lowest_flagged_atom(lmp, mine, data, tag, all)) return;
-  lmp->error->all(FLERR,
-                  particle_error(style, tag, all[0], all[1], epd::particle_defect(all[0], all[1])));
+  epd_host::require_extended_particles<LammpsHost>(lmp, style, select);
 }
 
 void EPD::max_radius_and_mass(LAMMPS *lmp, const std::function<bool(int)> &select, double &rmax,
                               double &mmax)
 {
-  Atom *atom = lmp->atom;
-  double local[2] = {0.0, 0.0}, global[2];
-  for (int i = 0; i < atom->nlocal; i++) {
-    if (!select(i)) continue;
-    local[0] = std::max(local[0], atom->radius[i]);
-    local[1] = std::max(local[1], atom->rmass[i]);
-  }
-  MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, lmp->world);
-  rmax = global[0];
-  mmax = global[1];
+  epd_host::max_radius_and_mass(lmp, select, rmax, mmax);
 }
 
 void EPD::require_within_limit(LAMMPS *lmp, const std::string &style, const std::string &what,
                                double bound, double limit, const std::string &unit,
                                const std::string &cause)
 {
-  if (epd::within_limit(bound, limit)) return;
-  lmp->error->all(FLERR, "{}: {} reaches {} {} ({}), above the limit {} {}", style, what, bound,
-                  unit, cause, limit, unit);
+  epd_host::require_within_limit<LammpsHost>(lmp, style, what, bound, limit, unit, cause);
 }

@@ -5,6 +5,7 @@
 #define LMP_EPD_LAMMPS_COMMON_H
 
 #include "epd_checks.h"
+#include "epd_host_api.h"
 #include "pointers.h"
 
 #include <functional>
@@ -13,6 +14,10 @@
 
 namespace LAMMPS_NS {
 namespace EPD {
+
+  // The LAMMPS definition of the host API of the adapter templates shared with the LIGGGHTS
+  // host (src-plugin/shared/).
+  using LammpsHost = epd_host::Api;
 
   // A number given after `keyword`; a missing or non-numeric value is a LAMMPS error naming both.
   double parse_number(LAMMPS *lmp, const std::string &style, const std::string &keyword, int narg,

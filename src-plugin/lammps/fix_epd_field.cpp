@@ -1,5 +1,6 @@
 #include "fix_epd_field.h"
 
+#include "epd_host_checks.h"
 #include "epd_lammps_common.h"
 
 #include "atom.h"
@@ -144,31 +145,9 @@ void FixEPDField::init()
 // overflow for the largest particle of the group (see epd_checks.h).
 void FixEPDField::check_particles_and_bounds()
 {
-  auto in_group = [&](int i) { return (atom->mask[i] & groupbit) != 0; };
-  EPD::require_extended_particles(lmp, STYLE, in_group);
-  double rmax, mmax;
-  EPD::max_radius_and_mass(lmp, in_group, rmax, mmax);
-  const std::string largest = fmt::format("largest radius {} m", rmax);
-  EPD::require_within_limit(
-      lmp, STYLE, "the field force q_eff E", epd::field_force_bound(params, rmax), epd::kForceLimit,
-      "N",
-      fmt::format("zeta = {} V, |E| = {} V/m, permittivity {}, {}", params.zeta,
-                  std::hypot(params.efield[0], params.efield[1], params.efield[2]),
-                  params.rel_permittivity, largest));
-  EPD::require_within_limit(lmp, STYLE, "gravity + buoyancy",
-                            epd::gravity_force_bound(params, rmax, mmax), epd::kForceLimit, "N",
-                            fmt::format("largest mass {} kg, fluid_density {} kg/m^3, {}", mmax,
-                                        params.fluid_density, largest));
-  EPD::require_within_limit(lmp, STYLE, "the Stokes drag resistance",
-                            epd::stokes_resistance(params.viscosity, rmax), epd::kResistanceLimit,
-                            "kg/s",
-                            fmt::format("viscosity {} Pa s, {}", params.viscosity, largest));
-  if (!walls.empty() && wall_lubrication_on)
-    EPD::require_within_limit(lmp, STYLE, "the wall lubrication resistance at wall_hmin",
-                              epd::wall_resistance_bound(wall_lub, rmax), epd::kResistanceLimit,
-                              "kg/s",
-                              fmt::format("viscosity {} Pa s, wall_hmin {} m, {}", params.viscosity,
-                                          wall_lub.gap_floor, largest));
+  epd_host::check_field_particles_and_bounds<EPD::LammpsHost>(
+      lmp, STYLE, params, wall_lub, !walls.empty() && wall_lubrication_on,
+      [&](int i) { return (atom->mask[i] & groupbit) != 0; });
 }
 
 void FixEPDField::setup(int vflag)
@@ -178,41 +157,9 @@ void FixEPDField::setup(int vflag)
 
 void FixEPDField::post_force(int /*vflag*/)
 {
-  double **x = atom->x;
-  double **v = atom->v;
-  double **f = atom->f;
-  const double *radius = atom->radius;
-  const double *rmass = atom->rmass;
-  const int *mask = atom->mask;
-  const int nlocal = atom->nlocal;
-
-  for (double &s : sums_local) s = 0.0;
   sums_current = false;
-
-  // The first problem (lowest ID) on this rank; all ranks stop together after the loop.
-  tagint bad_tag = 0;
-  std::string bad_message;
-  auto flag = [&](int i, const std::string &message) {
-    if (message.empty() || (bad_tag != 0 && atom->tag[i] >= bad_tag)) return;
-    bad_tag = atom->tag[i];
-    bad_message = message;
-  };
   const epd::FieldTerms terms{params, wall_lub, walls, wall_lubrication_on, resistances_elsewhere};
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    const epd::FieldAtomResult result =
-        epd::apply_field_terms(terms, x[i], v[i], f[i], radius[i], rmass[i], sums_local);
-    if (result.defect != epd::ParticleDefect::None)
-      flag(i, EPD::particle_error(STYLE, atom->tag[i], radius[i], rmass[i], result.defect) +
-                  fmt::format(" at step {}", update->ntimestep));
-    else if (result.non_finite) {
-      const double *bad = result.bad_velocity() ? v[i] : f[i];
-      flag(i,
-           fmt::format("{}: atom {} has a non-finite {} at step {} ({} {} {})", STYLE, atom->tag[i],
-                       result.non_finite, update->ntimestep, bad[0], bad[1], bad[2]));
-    }
-  }
-  EPD::stop_at_lowest(lmp, bad_tag, bad_message);
+  epd_host::apply_field_to_group<EPD::LammpsHost>(lmp, terms, groupbit, STYLE, sums_local);
 }
 
 double FixEPDField::compute_vector(int n)

@@ -1,4 +1,5 @@
-/* pair_style epd/lubricate: normal squeeze-film lubrication between spheres (Eq 17, 18, 20). */
+/* pair_style epd/lubricate: normal squeeze-film lubrication between spheres (Eq 17, 18, 20).
+   The style is src-plugin/shared/epd_pair_styles.h (LubricatePair), shared with LIGGGHTS. */
 
 #ifdef PAIR_CLASS
 // clang-format off
@@ -9,32 +10,14 @@ PairStyle(epd/lubricate,PairEPDLubricate);
 #ifndef LMP_PAIR_EPD_LUBRICATE_H
 #define LMP_PAIR_EPD_LUBRICATE_H
 
-#include "epd_physics.h"
+#include "epd_pair_styles.h"
 #include "pair_epd_gap_base.h"
-
-#include <vector>
 
 namespace LAMMPS_NS {
 
-class PairEPDLubricate : public PairEPDGapBase {
+class PairEPDLubricate : public epd_host::LubricatePair<PairEPDGapBase> {
  public:
-  PairEPDLubricate(class LAMMPS *);
-
-  void compute(int, int) override;
-  void settings(int, char **) override;
-  void coeff(int, char **) override;
-  void init_style() override;
-  double init_one(int, int) override;
-  double single(int, int, int, int, double, double, double, double &) override;
-
-  // For fix epd/integrate, which integrates the lubrication resistance implicitly.
-  epd::PairLubrication lubrication() const { return {viscosity, cutoff_factor, gap_floor}; }
-
- protected:
-  double viscosity;
-  bool resistance_elsewhere;    // fix epd/integrate applies the force instead
-  void write_style_settings(FILE *) override;
-  void read_style_settings(FILE *) override;
+  explicit PairEPDLubricate(class LAMMPS *lmp) : LubricatePair(lmp) {}
 };
 
 }    // namespace LAMMPS_NS

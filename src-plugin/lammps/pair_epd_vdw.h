@@ -1,4 +1,5 @@
-/* pair_style epd/vdw: sphere-sphere van der Waals attraction (Hamaker; Eq 16, 20). */
+/* pair_style epd/vdw: sphere-sphere van der Waals attraction (Hamaker; Eq 16, 20).
+   The style is src-plugin/shared/epd_pair_styles.h (VdWPair), shared with LIGGGHTS. */
 
 #ifdef PAIR_CLASS
 // clang-format off
@@ -9,34 +10,14 @@ PairStyle(epd/vdw,PairEPDVdW);
 #ifndef LMP_PAIR_EPD_VDW_H
 #define LMP_PAIR_EPD_VDW_H
 
-#include "epd_physics.h"
+#include "epd_pair_styles.h"
 #include "pair_epd_gap_base.h"
 
 namespace LAMMPS_NS {
 
-class PairEPDVdW : public PairEPDGapBase {
+class PairEPDVdW : public epd_host::VdWPair<PairEPDGapBase> {
  public:
-  PairEPDVdW(class LAMMPS *);
-  ~PairEPDVdW() override;
-
-  void compute(int, int) override;
-  void settings(int, char **) override;
-  void coeff(int, char **) override;
-  double init_one(int, int) override;
-  double single(int, int, int, int, double, double, double, double &) override;
-  void *extract(const char *, int &) override;
-
-  // For fix epd/integrate, which re-evaluates the attraction at the midpoint of its steps.
-  epd::PairVanDerWaals evaluator(int itype, int jtype) const
-  {
-    return {hamaker[itype][jtype], cutoff_factor, gap_floor};
-  }
-
- protected:
-  double **hamaker;
-  void allocate() override;
-  void write_pair_restart(FILE *, int, int) override;
-  void read_pair_restart(FILE *, int, int) override;
+  explicit PairEPDVdW(class LAMMPS *lmp) : VdWPair(lmp) {}
 };
 
 }    // namespace LAMMPS_NS

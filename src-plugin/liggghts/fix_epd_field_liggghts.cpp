@@ -1,5 +1,6 @@
 #include "fix_epd_field_liggghts.h"
 
+#include "epd_host_checks.h"
 #include "epd_liggghts_common.h"
 
 #include "atom.h"
@@ -16,9 +17,27 @@
 using namespace LAMMPS_NS;
 using namespace LAMMPS_NS::LigEPD;
 using namespace FixConst;
+using epd_host::text;
 
 static const char *const STYLE = "Fix epd/field";
 static const char *const COMMAND = "fix epd/field";
+
+[[noreturn]] static void fail(LAMMPS *lmp, const char *file, int line, const std::string &message)
+{
+  LiggghtsHost::fail(lmp, file, line, message);
+}
+
+static double number(LAMMPS *lmp, const char *key, int narg, char **arg, int index)
+{
+  return epd_host::parse_number<LiggghtsHost>(lmp, COMMAND, key, narg, arg, index);
+}
+
+static double positive(LAMMPS *lmp, const char *key, int narg, char **arg, int index,
+                       bool allow_zero)
+{
+  return epd_host::parse_positive<LiggghtsHost>(lmp, COMMAND, STYLE, key, narg, arg, index,
+                                                allow_zero);
+}
 
 FixField::FixField(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), wall_lubrication_on(true), resistances_elsewhere(false),
@@ -59,16 +78,16 @@ FixField::FixField(LAMMPS *lmp, int narg, char **arg) :
       if (strcmp(key, k.key) == 0) found = &k;
     if (found) {
       for (int d = 0; d < found->count; d++)
-        found->target[d] = found->sign == 0 ? number(lmp, COMMAND, key, narg, arg, iarg + 1 + d)
-                                            : positive(lmp, COMMAND, STYLE, key, narg, arg,
-                                                       iarg + 1 + d, found->sign == 2);
+        found->target[d] = found->sign == 0
+                               ? number(lmp, key, narg, arg, iarg + 1 + d)
+                               : positive(lmp, key, narg, arg, iarg + 1 + d, found->sign == 2);
       found->seen = true;
       iarg += 1 + found->count;
     } else if (strcmp(key, "wall") == 0) {
       parse_wall(narg, arg, iarg);
       iarg += 3;
     } else if (strcmp(key, "wall_lubrication") == 0) {
-      wall_lubrication_on = yes_no(lmp, COMMAND, key, narg, arg, iarg + 1);
+      wall_lubrication_on = LiggghtsHost::logical(lmp, COMMAND, key, narg, arg, iarg + 1);
       iarg += 2;
     } else {
       fail(lmp, FLERR, text("Unknown fix epd/field keyword: ", key));
@@ -78,7 +97,7 @@ FixField::FixField(LAMMPS *lmp, int narg, char **arg) :
     if (k.required && !k.seen)
       fail(lmp, FLERR, text("Illegal fix epd/field command: missing required keyword ", k.key));
   wall_lub.viscosity = params.viscosity;
-  require_si_and_spheres(lmp, STYLE);
+  epd_host::require_si_and_spheres<LiggghtsHost>(lmp, STYLE);
 }
 
 void FixField::parse_wall(int narg, char **arg, int iarg)
@@ -88,8 +107,7 @@ void FixField::parse_wall(int narg, char **arg, int iarg)
   const int which = epd::wall_face_index(face);
   if (which < 0)
     fail(lmp, FLERR, text(STYLE, " wall face must be one of xlo xhi ylo yhi zlo zhi, got ", face));
-  const epd::ElectrodeWall w =
-      epd::electrode_wall(which, number(lmp, COMMAND, "wall", narg, arg, iarg + 2));
+  const epd::ElectrodeWall w = epd::electrode_wall(which, number(lmp, "wall", narg, arg, iarg + 2));
   for (const epd::ElectrodeWall &other : walls)
     if (other.dim == w.dim && other.side == w.side)
       fail(lmp, FLERR, text(STYLE, " wall ", face, " is given twice"));
@@ -106,11 +124,11 @@ int FixField::setmask()
 
 void FixField::init()
 {
-  require_si_and_spheres(lmp, STYLE);
+  epd_host::require_si_and_spheres<LiggghtsHost>(lmp, STYLE);
   for (const epd::ElectrodeWall &w : walls)
     if (domain->periodicity[w.dim])
       fail(lmp, FLERR, text(STYLE, " wall requires a non-periodic ", "xyz"[w.dim], " dimension"));
-  resistances_elsewhere = modify->n_fixes_style("epd/integrate") > 0;
+  resistances_elsewhere = LiggghtsHost::count_fixes(lmp, "epd/integrate") > 0;
   check_particles_and_bounds();
 
   // The added-mass rescaling must see every force: warn if a later fix still adds some.
@@ -129,32 +147,11 @@ void FixField::init()
   }
 }
 
-// Refuses atoms of the group the model cannot take, and parameters whose forces or resistances
-// overflow for the largest particle of the group (see epd_checks.h).
 void FixField::check_particles_and_bounds()
 {
-  auto in_group = [&](int i) { return (atom->mask[i] & groupbit) != 0; };
-  require_extended_particles(lmp, STYLE, in_group);
-  double rmax, mmax;
-  max_radius_and_mass(lmp, in_group, rmax, mmax);
-  const std::string largest = text("largest radius ", rmax, " m");
-  require_within_limit(lmp, STYLE, "the field force q_eff E", epd::field_force_bound(params, rmax),
-                       epd::kForceLimit, "N",
-                       text("zeta = ", params.zeta, " V, |E| = ",
-                            std::hypot(params.efield[0], params.efield[1], params.efield[2]),
-                            " V/m, permittivity ", params.rel_permittivity, ", ", largest));
-  require_within_limit(lmp, STYLE, "gravity + buoyancy",
-                       epd::gravity_force_bound(params, rmax, mmax), epd::kForceLimit, "N",
-                       text("largest mass ", mmax, " kg, fluid_density ", params.fluid_density,
-                            " kg/m^3, ", largest));
-  require_within_limit(lmp, STYLE, "the Stokes drag resistance",
-                       epd::stokes_resistance(params.viscosity, rmax), epd::kResistanceLimit,
-                       "kg/s", text("viscosity ", params.viscosity, " Pa s, ", largest));
-  if (!walls.empty() && wall_lubrication_on)
-    require_within_limit(lmp, STYLE, "the wall lubrication resistance at wall_hmin",
-                         epd::wall_resistance_bound(wall_lub, rmax), epd::kResistanceLimit, "kg/s",
-                         text("viscosity ", params.viscosity, " Pa s, wall_hmin ",
-                              wall_lub.gap_floor, " m, ", largest));
+  epd_host::check_field_particles_and_bounds<LiggghtsHost>(
+      lmp, STYLE, params, wall_lub, !walls.empty() && wall_lubrication_on,
+      [&](int i) { return (atom->mask[i] & groupbit) != 0; });
 }
 
 void FixField::setup(int vflag)
@@ -164,32 +161,9 @@ void FixField::setup(int vflag)
 
 void FixField::post_force(int)
 {
-  for (double &s : sums_local) s = 0.0;
   sums_current = false;
   const epd::FieldTerms terms{params, wall_lub, walls, wall_lubrication_on, resistances_elsewhere};
-  // The first problem (lowest ID) on this rank; all ranks stop together after the loop.
-  int bad_tag = 0;
-  std::string bad_message;
-  for (int i = 0; i < atom->nlocal; i++) {
-    if (!(atom->mask[i] & groupbit)) continue;
-    double *v = atom->v[i], *f = atom->f[i];
-    const double radius = atom->radius[i], mass = atom->rmass[i];
-    const epd::FieldAtomResult result =
-        epd::apply_field_terms(terms, atom->x[i], v, f, radius, mass, sums_local);
-    if (bad_tag != 0 && atom->tag[i] >= bad_tag) continue;
-    if (result.defect != epd::ParticleDefect::None) {
-      bad_tag = atom->tag[i];
-      bad_message = particle_error(STYLE, bad_tag, radius, mass, result.defect) +
-                    text(" at step ", update->ntimestep);
-    } else if (result.non_finite) {
-      const double *bad = result.bad_velocity() ? v : f;
-      bad_tag = atom->tag[i];
-      bad_message =
-          text(STYLE, ": atom ", bad_tag, " has a non-finite ", result.non_finite, " at step ",
-               update->ntimestep, " (", bad[0], " ", bad[1], " ", bad[2], ")");
-    }
-  }
-  stop_at_lowest(lmp, bad_tag, bad_message);
+  epd_host::apply_field_to_group<LiggghtsHost>(lmp, terms, groupbit, STYLE, sums_local);
 }
 
 double FixField::compute_vector(int n)

@@ -1,0 +1,49 @@
+/* The host API that the shared adapter templates (epd_host_checks.h, epd_gap_pair.h,
+   epd_pair_styles.h) call: declared once here, defined by each host in its own program
+   (src-plugin/lammps/epd_lammps_common.cpp for the LAMMPS plugin, src-plugin/liggghts/
+   epd_liggghts_common.cpp for build/liggghts-epd). Both hosts name their classes
+   LAMMPS_NS::LAMMPS, Pair and Fix. */
+
+#ifndef EPD_HOST_API_H
+#define EPD_HOST_API_H
+
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+class LAMMPS;
+class Fix;
+class Pair;
+}    // namespace LAMMPS_NS
+
+namespace epd_host {
+
+struct Api {
+  using LMP = LAMMPS_NS::LAMMPS;
+  // The command that makes ghost atoms carry velocities (for the error of epd/lubricate).
+  static const char *const comm_velocity_command;
+  // error->all on every rank.
+  [[noreturn]] static void fail(LMP *lmp, const char *file, int line, const std::string &message);
+  // Whether the whole word is a number, and its value.
+  static bool is_number(const char *word);
+  static double numeric(LMP *lmp, const char *word);
+  // yes/no (on/off, true/false, 1/0) after `keyword`; anything else is an error naming both.
+  static bool logical(LMP *lmp, const std::string &command, const std::string &keyword, int narg,
+                      char **arg, int index);
+  // A type range I, I*J, * ... within 1..ntypes.
+  static void bounds(LMP *lmp, const char *word, int ntypes, int &lo, int &hi);
+  // An ordinary half neighbour list for the pair style.
+  static void request_half_list(LMP *lmp, LAMMPS_NS::Pair *pair);
+  // Makes ghost atoms reach neighbour_cut + skin beyond each sub-domain.
+  static void cover_ghosts(LMP *lmp, double neighbour_cut);
+  // The fixes whose style starts with `style`.
+  static std::vector<LAMMPS_NS::Fix *> fixes_of_style(LMP *lmp, const char *style);
+  static int count_fixes(LMP *lmp, const char *style)
+  {
+    return (int) fixes_of_style(lmp, style).size();
+  }
+};
+
+}    // namespace epd_host
+
+#endif
