@@ -90,6 +90,21 @@ def on_both_hosts(deck, tmp_path, **variables):
     return final_frame(lig), final_frame(lmp)
 
 
+def test_launcher_command_line(tmp_path):
+    """-in, -var, -log, -echo, -screen work as in liggghts (the LAMMPS class parses them)."""
+    for f in DECKS.iterdir():
+        shutil.copy(f, tmp_path / f.name)
+    proc = subprocess.run([str(LIGGGHTS), "-in", "in.two_vdw", "-var", "steps", "3", "-log",
+                           "my.log", "-echo", "log", "-screen", "none"], cwd=tmp_path,
+                          capture_output=True, text=True, errors="replace", timeout=120,
+                          stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "Loop time" not in proc.stdout, "-screen none still printed the run"
+    log = (tmp_path / "my.log").read_text(errors="replace")
+    assert "pair_style epd/vdw" in log and "Loop time" in log and "run 3" in log
+    assert read_dump(tmp_path / "dump.forces")[-1]["timestep"] == 3
+
+
 @pytest.mark.parametrize("deck", TWO_PARTICLE + ["in.ten"])
 def test_forces_equal_lammps(deck, tmp_path):
     lig, lmp = on_both_hosts(deck, tmp_path)
