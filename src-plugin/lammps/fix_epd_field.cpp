@@ -1,5 +1,6 @@
 #include "fix_epd_field.h"
 
+#include "epd_host_checks.h"
 #include "epd_lammps_common.h"
 
 #include "atom.h"
@@ -68,14 +69,11 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
       if (iarg + 2 >= narg)
         error->all(FLERR, "Illegal fix epd/field command: wall expects FACE COORD");
       const char *face = arg[iarg + 1];
-      static const char *const faces[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
-      int which = -1;
-      for (int k = 0; k < 6; k++)
-        if (strcmp(face, faces[k]) == 0) which = k;
+      const int which = epd::wall_face_index(face);
       if (which < 0)
         error->all(FLERR, "{} wall face must be one of xlo xhi ylo yhi zlo zhi, got {}", STYLE,
                    face);
-      Wall w{which / 2, (which % 2 == 0) ? 1 : -1, number("wall", iarg + 2)};
+      const Wall w = epd::electrode_wall(which, number("wall", iarg + 2));
       for (const Wall &other : walls)
         if (other.dim == w.dim && other.side == w.side)
           error->all(FLERR, "{} wall {} is given twice", STYLE, face);
@@ -147,49 +145,9 @@ void FixEPDField::init()
 // overflow for the largest particle of the group (see epd_checks.h).
 void FixEPDField::check_particles_and_bounds()
 {
-  auto in_group = [&](int i) { return (atom->mask[i] & groupbit) != 0; };
-  EPD::require_extended_particles(lmp, STYLE, in_group);
-  double rmax, mmax;
-  EPD::max_radius_and_mass(lmp, in_group, rmax, mmax);
-  const std::string largest = fmt::format("largest radius {} m", rmax);
-  EPD::require_within_limit(
-      lmp, STYLE, "the field force q_eff E", epd::field_force_bound(params, rmax), epd::kForceLimit,
-      "N",
-      fmt::format("zeta = {} V, |E| = {} V/m, permittivity {}, {}", params.zeta,
-                  std::hypot(params.efield[0], params.efield[1], params.efield[2]),
-                  params.rel_permittivity, largest));
-  EPD::require_within_limit(lmp, STYLE, "gravity + buoyancy",
-                            epd::gravity_force_bound(params, rmax, mmax), epd::kForceLimit, "N",
-                            fmt::format("largest mass {} kg, fluid_density {} kg/m^3, {}", mmax,
-                                        params.fluid_density, largest));
-  EPD::require_within_limit(lmp, STYLE, "the Stokes drag resistance",
-                            epd::stokes_resistance(params.viscosity, rmax), epd::kResistanceLimit,
-                            "kg/s",
-                            fmt::format("viscosity {} Pa s, {}", params.viscosity, largest));
-  if (!walls.empty() && wall_lubrication_on)
-    EPD::require_within_limit(lmp, STYLE, "the wall lubrication resistance at wall_hmin",
-                              epd::wall_resistance_bound(wall_lub, rmax), epd::kResistanceLimit,
-                              "kg/s",
-                              fmt::format("viscosity {} Pa s, wall_hmin {} m, {}", params.viscosity,
-                                          wall_lub.gap_floor, largest));
-}
-
-// The error message of a number that is not finite in the forces or the velocity of atom i,
-// or "" if all are finite.
-std::string FixEPDField::non_finite(int i, const epd::FieldForces &ff,
-                                    const double wall_force[3]) const
-{
-  const double *v = atom->v[i], *f = atom->f[i];
-  if (epd::all_finite(v, 3) && epd::all_finite(f, 3)) return "";
-  const char *term = !epd::all_finite(v, 3)            ? "velocity"
-                     : !epd::all_finite(ff.field, 3)   ? "field force"
-                     : !epd::all_finite(ff.drag, 3)    ? "Stokes drag"
-                     : !epd::all_finite(ff.gravity, 3) ? "gravity + buoyancy"
-                     : !epd::all_finite(wall_force, 3) ? "wall lubrication force"
-                                                       : "total force (pair styles and fixes)";
-  const double *bad = (term[0] == 'v') ? v : f;
-  return fmt::format("{}: atom {} has a non-finite {} at step {} ({} {} {})", STYLE, atom->tag[i],
-                     term, update->ntimestep, bad[0], bad[1], bad[2]);
+  epd_host::check_field_particles_and_bounds<EPD::LammpsHost>(
+      lmp, STYLE, params, wall_lub, !walls.empty() && wall_lubrication_on,
+      [&](int i) { return (atom->mask[i] & groupbit) != 0; });
 }
 
 void FixEPDField::setup(int vflag)
@@ -199,57 +157,9 @@ void FixEPDField::setup(int vflag)
 
 void FixEPDField::post_force(int /*vflag*/)
 {
-  double **x = atom->x;
-  double **v = atom->v;
-  double **f = atom->f;
-  const double *radius = atom->radius;
-  const double *rmass = atom->rmass;
-  const int *mask = atom->mask;
-  const int nlocal = atom->nlocal;
-
-  for (double &s : sums_local) s = 0.0;
   sums_current = false;
-
-  // The first problem (lowest ID) on this rank; all ranks stop together after the loop.
-  tagint bad_tag = 0;
-  std::string bad_message;
-  auto flag = [&](int i, const std::string &message) {
-    if (message.empty() || (bad_tag != 0 && atom->tag[i] >= bad_tag)) return;
-    bad_tag = atom->tag[i];
-    bad_message = message;
-  };
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    const epd::ParticleDefect defect = epd::particle_defect(radius[i], rmass[i]);
-    if (defect != epd::ParticleDefect::None) {
-      flag(i, EPD::particle_error(STYLE, atom->tag[i], radius[i], rmass[i], defect) +
-                  fmt::format(" at step {}", update->ntimestep));
-      continue;
-    }
-    const epd::FieldForces ff = epd::field_forces(params, radius[i], rmass[i], v[i]);
-    double wall_force[3] = {0.0, 0.0, 0.0};
-    bool near_wall = false;
-    for (const Wall &w : walls) {
-      const double gap = epd::wall_gap(x[i][w.dim], w.coord, w.side, radius[i]);
-      if (!wall_lubrication_on || !wall_lub.acts(radius[i], gap)) continue;
-      near_wall = true;
-      wall_force[w.dim] -= wall_lub.resistance(radius[i], gap) * v[i][w.dim];
-    }
-    for (int d = 0; d < 3; d++) {
-      if (resistances_elsewhere)
-        f[i][d] += ff.field[d] + ff.gravity[d];
-      else
-        f[i][d] =
-            (f[i][d] + ff.field[d] + ff.drag[d] + ff.gravity[d] + wall_force[d]) * ff.inertia_ratio;
-      sums_local[d] += ff.field[d];
-      sums_local[3 + d] += ff.drag[d];
-      sums_local[6 + d] += ff.gravity[d];
-      sums_local[9 + d] += wall_force[d];
-    }
-    if (near_wall) sums_local[12] += 1.0;
-    flag(i, non_finite(i, ff, wall_force));
-  }
-  EPD::stop_at_lowest(lmp, bad_tag, bad_message);
+  const epd::FieldTerms terms{params, wall_lub, walls, wall_lubrication_on, resistances_elsewhere};
+  epd_host::apply_field_to_group<EPD::LammpsHost>(lmp, terms, groupbit, STYLE, sums_local);
 }
 
 double FixEPDField::compute_vector(int n)
