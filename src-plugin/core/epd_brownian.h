@@ -21,6 +21,7 @@
 #define EPD_BROWNIAN_H
 
 #include "epd_integrator.h"
+#include "epd_physics.h"
 
 #include <cmath>
 #include <cstdint>
@@ -86,6 +87,70 @@ inline double gap_lamperti(double h, double gamma, double c, double reach, doubl
                        : std::sqrt(gamma) * inner;
   if (h > reach) y += std::sqrt(gamma) * (h - reach);
   return y / std::sqrt(kT);
+}
+
+// gap_lamperti under any normal resistance gamma + resistance(h) within reach (the accurate laws
+// of epd_resistance.h), held at its value at the gap floor below it: exactly up to the floor, then
+// Gauss-Legendre in u = sqrt(h), where the integrand 2 u sqrt(R_n(u^2)/kT) stays finite at
+// contact (R_n ~ c/h).
+template <class Resistance>
+double lamperti_quadrature(const Resistance &resistance, double h, double gamma, double reach,
+                           double floor, double kT)
+{
+  // 16-point Gauss-Legendre nodes and weights on [0, 1], found once by Newton's method.
+  struct Rule {
+    double x[16], w[16];
+    Rule()
+    {
+      const int n = 16;
+      for (int i = 0; i < n; i++) {
+        double z = std::cos(3.14159265358979323846 * (i + 0.75) / (n + 0.5)), dp = 1.0;
+        for (int it = 0; it < 100; it++) {
+          double p0 = 1.0, p1 = z;
+          for (int k = 2; k <= n; k++) {
+            const double p2 = ((2.0 * k - 1.0) * z * p1 - (k - 1.0) * p0) / k;
+            p0 = p1;
+            p1 = p2;
+          }
+          dp = n * (z * p1 - p0) / (z * z - 1.0);
+          const double dz = p1 / dp;
+          z -= dz;
+          if (std::fabs(dz) < 1e-16) break;
+        }
+        x[i] = 0.5 * (1.0 - z);
+        w[i] = 1.0 / ((1.0 - z * z) * dp * dp);    // the weight 2/((1-z^2) p'^2), halved
+      }
+    }
+  };
+  static const Rule rule;
+  const double top = std::sqrt(std::max(0.0, std::min(h, reach)));
+  const double bottom = std::min(std::sqrt(floor), top);
+  double y = bottom * bottom * std::sqrt(gamma + resistance(floor));
+  for (int i = 0; i < 16; i++) {
+    const double u = bottom + (top - bottom) * rule.x[i];
+    y += (top - bottom) * rule.w[i] * 2.0 * u * std::sqrt(gamma + resistance(u * u));
+  }
+  if (h > reach) y += std::sqrt(gamma) * (h - reach);
+  return y / std::sqrt(kT);
+}
+
+// The Lamperti coordinate of an electrode gap under the law of w: gap_lamperti for the paper's
+// (c = 6 pi mu R^2 as the caller forms it; c = 0 without lubrication), the quadrature otherwise.
+inline double wall_lamperti(const WallLubrication &w, double radius, double h, double gamma,
+                            double c, double reach, double kT)
+{
+  if (w.model == ResistanceModel::paper || !(c > 0.0)) return gap_lamperti(h, gamma, c, reach, kT);
+  return lamperti_quadrature([&](double g) { return w.resistance(radius, g); }, h, gamma, reach,
+                             w.gap_floor, kT);
+}
+
+// The same for the gap to a fixed partner of radius rj under the pair law l.
+inline double pair_lamperti(const PairLubrication &l, double ri, double rj, double h, double gamma,
+                            double c, double reach, double kT)
+{
+  if (l.model == ResistanceModel::paper || !(c > 0.0)) return gap_lamperti(h, gamma, c, reach, kT);
+  return lamperti_quadrature([&](double g) { return l.resistance(ri, rj, g); }, h, gamma, reach,
+                             l.gap_floor, kT);
 }
 
 // A key of its own for the noise of sub-step k of a global step.

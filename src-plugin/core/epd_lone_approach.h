@@ -204,6 +204,15 @@ class LoneApproach {
     }
   }
 
+  // The Lamperti coordinate of a gap to an electrode (partner null) or a fixed partner under the
+  // law of the settings (gamma + c/h for the paper's).
+  static double lamperti(double radius, const FixedPartner *p, const LoneSettings &s, double h,
+                         double gamma, double c, double reach)
+  {
+    return p ? pair_lamperti(s.lubrication, radius, p->radius, h, gamma, c, reach, s.kT)
+             : wall_lamperti(s.wall, radius, h, gamma, c, reach, s.kT);
+  }
+
   // Largest sub-step of the diffusion next to each surface: sqrt(2 dt) in the Lamperti coordinate
   // at most sqrt(xfrac) of the distance to hmin, or of y(hmin) itself.
   static double brownian_bound(const double x[3], double radius,
@@ -211,21 +220,21 @@ class LoneApproach {
                                const std::vector<Electrode> &walls, const LoneSettings &s)
   {
     double limit = HUGE_VAL;
-    auto consider = [&](double gap, double gamma, double c, double reach) {
+    auto consider = [&](double gap, double gamma, double c, double reach, const FixedPartner *p) {
       if (!(c > 0.0) || gap > reach) return;
-      const double y = gap_lamperti(gap, gamma, c, reach, s.kT);
-      const double ymin = gap_lamperti(s.hmin, gamma, c, reach, s.kT);
+      const double y = lamperti(radius, p, s, gap, gamma, c, reach);
+      const double ymin = lamperti(radius, p, s, s.hmin, gamma, c, reach);
       const double span = std::max(y - ymin, ymin);
       limit = std::min(limit, 0.5 * s.xfrac * span * span);
     };
     double gamma, c, reach;
     for (const Electrode &w : walls) {
       normal_resistance(radius, &w, nullptr, s, gamma, c, reach);
-      consider(wall_gap(x[w.dim], w.coord, w.side, radius), gamma, c, reach);
+      consider(wall_gap(x[w.dim], w.coord, w.side, radius), gamma, c, reach, nullptr);
     }
     for (const FixedPartner &p : partners) {
       normal_resistance(radius, nullptr, &p, s, gamma, c, reach);
-      consider(pair_geometry(x, p.x, radius, p.radius).gap, gamma, c, reach);
+      consider(pair_geometry(x, p.x, radius, p.radius).gap, gamma, c, reach, &p);
     }
     return limit;
   }
@@ -265,10 +274,10 @@ class LoneApproach {
   {
     double gamma, c, reach;
     int slot = 0;
-    auto crossed = [&](double g0, double g1) {
-      const double y0 = gap_lamperti(g0, gamma, c, reach, s.kT);
-      const double y1 = gap_lamperti(g1, gamma, c, reach, s.kT);
-      const double ymin = gap_lamperti(s.hmin, gamma, c, reach, s.kT);
+    auto crossed = [&](double g0, double g1, const FixedPartner *partner) {
+      const double y0 = lamperti(radius, partner, s, g0, gamma, c, reach);
+      const double y1 = lamperti(radius, partner, s, g1, gamma, c, reach);
+      const double ymin = lamperti(radius, partner, s, s.hmin, gamma, c, reach);
       const double p = bridge_crossing(y0, y1, ymin, h);
       return p > 1e-300 && counter_uniform(s.seed, s.tag, key, 16 + slot++) < p;
     };
@@ -276,7 +285,7 @@ class LoneApproach {
     for (const Electrode &w : walls) {
       normal_resistance(radius, &w, nullptr, s, gamma, c, reach);
       if (crossed(wall_gap(x[w.dim], w.coord, w.side, radius),
-                  wall_gap(x1[w.dim], w.coord, w.side, radius))) {
+                  wall_gap(x1[w.dim], w.coord, w.side, radius), nullptr)) {
         what = -1 - w.face;
         return true;
       }
@@ -284,7 +293,7 @@ class LoneApproach {
     for (const FixedPartner &p : partners) {
       normal_resistance(radius, nullptr, &p, s, gamma, c, reach);
       if (crossed(pair_geometry(x, p.x, radius, p.radius).gap,
-                  pair_geometry(x1, p.x, radius, p.radius).gap)) {
+                  pair_geometry(x1, p.x, radius, p.radius).gap, &p)) {
         what = p.tag;
         return true;
       }

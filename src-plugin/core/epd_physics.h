@@ -8,6 +8,8 @@
 #ifndef EPD_PHYSICS_H
 #define EPD_PHYSICS_H
 
+#include "epd_resistance.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -159,10 +161,15 @@ inline double pair_cutoff_gap(double ri, double rj, double factor)
 // Normal squeeze-film lubrication, Eq 17. The force on i is
 //   F_i = -resistance * ((v_i - v_j) . n) n,   n = (x_i - x_j) / r,
 // with the gap floored at gap_floor so that contact and overlap stay finite.
+// model = accurate: Jeffrey & Onishi's near-contact X11A, X12A (epd_resistance.h) as the
+// resistance to relative motion under equal and opposite forces, less the two isolated Stokes
+// drags in series, tapered smoothly to 0 over the outer half of the cut-off. Depends on the radii
+// only through ri + rj, min and max: the same bits from either side of a pair.
 struct PairLubrication {
   double viscosity = 0.0;
   double cutoff_factor = 1.0;
   double gap_floor = kDefaultGapFloor;
+  ResistanceModel model = ResistanceModel::paper;
 
   bool acts(double ri, double rj, double gap) const
   {
@@ -171,8 +178,20 @@ struct PairLubrication {
 
   double resistance(double ri, double rj, double gap) const
   {
+    if (model == ResistanceModel::accurate) return accurate_resistance(ri, rj, gap);
     const double rr = reduced_radius(ri, rj);
     return 3.0 * kPi * viscosity * rr * rr / (2.0 * std::max(gap, gap_floor));
+  }
+
+  double accurate_resistance(double ri, double rj, double gap) const
+  {
+    const double large = std::max(ri, rj), small = std::min(ri, rj);
+    const double h = std::max(gap, gap_floor);
+    const double half_cut = 0.5 * pair_cutoff_gap(ri, rj, cutoff_factor);
+    const double w = taper_weight((h - half_cut) / half_cut);
+    if (w == 0.0) return 0.0;
+    return w * stokes_resistance(viscosity, large) *
+           pair_relative_factor(2.0 * h / (ri + rj), small / large);
   }
 
   // Scalar f such that F_i = f * del, del = x_i - x_j, dv = v_i - v_j (the LAMMPS fpair).
@@ -291,16 +310,22 @@ struct PairDoubleLayer {
 // ---------------------------------------------------------------------------------------------
 // Particle-electrode lubrication, Eq 19 with the cut-off of Eq 21:
 //   F = -resistance * (v . n) n for h <= factor * R, n the wall normal into the fluid.
+// model = accurate: Brenner's exact 6 pi mu R (lambda(h/R) - 1) (epd_resistance.h) within the
+// cut-off; it steps from 6 pi mu R (lambda(factor) - 1) to 0 there, as Eq 19 from 6 pi mu R/factor.
 // ---------------------------------------------------------------------------------------------
 struct WallLubrication {
   double viscosity = 0.0;
   double cutoff_factor = 1.0;
   double gap_floor = kDefaultGapFloor;
+  ResistanceModel model = ResistanceModel::paper;
 
   bool acts(double radius, double gap) const { return gap <= cutoff_factor * radius; }
 
   double resistance(double radius, double gap) const
   {
+    if (model == ResistanceModel::accurate)
+      return stokes_resistance(viscosity, radius) *
+             (wall_drag_factor(std::max(gap, gap_floor) / radius) - 1.0);
     return 6.0 * kPi * viscosity * radius * radius / std::max(gap, gap_floor);
   }
 };

@@ -977,7 +977,10 @@ void FixEPDIntegrate::initial_integrate(int /*vflag*/)
         const double gamma = epd::stokes_resistance(mu, radius[i]);
         const double c = field->wall_lubrication_enabled() ? gamma * radius[i] : 0.0;
         const double reach_lub = field->wall_lubrication().cutoff_factor * radius[i];
-        auto y = [&](double h) { return epd::gap_lamperti(h, gamma, c, reach_lub, kT); };
+        auto y = [&](double h) {
+          return epd::wall_lamperti(field->wall_lubrication(), radius[i], h, gamma, c, reach_lub,
+                                    kT);
+        };
         const double p = epd::bridge_crossing(y(g0), y(g1), y(deposit_gap), dt);
         if (p > 1e-300 &&
             epd::counter_uniform(seed, (std::uint64_t) tag[i], (std::uint64_t) update->ntimestep,

@@ -2,6 +2,7 @@
 // Prints one line per check and a closing "N passed, N failed" line; exit code 1 on failure.
 
 #include "epd_physics.h"
+#include "epd_brownian.h"
 #include "epd_integrator.h"
 #include "epd_scales.h"
 
@@ -224,6 +225,106 @@ void test_wall_lubrication()
   check_close("wall floor", wall.resistance(r, -r), wall.resistance(r, 4e-10), 0.0);
 }
 
+// The accurate laws (epd_resistance.h) against tabulated exact values.
+void test_accurate_wall()
+{
+  // Brenner (1961), Table 1: lambda at a = acosh(d/R), d the centre-wall distance.
+  const double table[][2] = {{0.5, 9.2518}, {1.0, 3.0361}, {1.5, 1.8375},
+                             {2.0, 1.4129}, {2.5, 1.2220}, {3.0, 1.1252}};
+  for (const auto &row : table)
+    check_close("Brenner 1961 Table 1 a=" + std::to_string(row[0]),
+                epd::wall_drag_factor(std::cosh(row[0]) - 1.0), row[1], 5e-5);
+  // The figures: 1 + R/h is 6.3 % low at h/R = 0.4 and 0.9 % at 0.01.
+  check_close("1 + R/h low at h/R = 0.4", 1.0 - 3.5 / epd::wall_drag_factor(0.4), 0.063, 0.01);
+  check_close("1 + R/h low at h/R = 0.01", 1.0 - 101.0 / epd::wall_drag_factor(0.01), 0.0088, 0.01);
+  // Near contact: Cox & Brenner (1967); continuous where the series hands over.
+  check_close("Cox-Brenner at h/R = 1e-4", epd::wall_drag_factor(1e-4),
+              1e4 + 0.2 * std::log(1e4) + 0.971264, 1e-7);
+  const double below = epd::wall_drag_factor(epd::kWallSeriesFrom * (1 - 1e-12));
+  const double above = epd::wall_drag_factor(epd::kWallSeriesFrom);
+  check_close("continuous at the series' start", below, above, 1e-10);
+  const epd::WallLubrication paper{mu, 1.0, 4e-10};
+  epd::WallLubrication exact = paper;
+  exact.model = epd::ResistanceModel::accurate;
+  const double r = 5e-6;
+  for (double h : {1e-9, 1e-7, 2e-6})
+    check_close("accurate wall = 6 pi mu R (lambda - 1) h=" + std::to_string(h),
+                exact.resistance(r, h),
+                epd::stokes_resistance(mu, r) * (epd::wall_drag_factor(h / r) - 1.0), 1e-14);
+  check_close("accurate wall floor", exact.resistance(r, -r), exact.resistance(r, 4e-10), 0.0);
+  check_close("accurate wall -> paper at contact", exact.resistance(r, 4e-10),
+              paper.resistance(r, 4e-10), 2e-4);
+  // Lamperti coordinate: the paper's law unchanged; the quadrature against Simpson's rule.
+  const double gamma = epd::stokes_resistance(mu, r), kT = 4e-21;
+  check_true("paper Lamperti unchanged",
+             epd::wall_lamperti(paper, r, 1e-7, gamma, gamma * r, r, kT) ==
+                 epd::gap_lamperti(1e-7, gamma, gamma * r, r, kT));
+  for (double h : {1e-8, 1e-6, 8e-6}) {
+    const double top = std::sqrt(std::min(h, r));
+    const int n = 20000;
+    double simpson = 0.0;
+    for (int k = 0; k <= n; k++) {
+      const double u = top * k / n, wk = (k == 0 || k == n) ? 1 : (k % 2 ? 4 : 2);
+      simpson += wk * 2.0 * u * std::sqrt(gamma + exact.resistance(r, u * u));
+    }
+    simpson *= top / (3.0 * n);
+    if (h > r) simpson += std::sqrt(gamma) * (h - r);
+    check_close("accurate Lamperti h=" + std::to_string(h),
+                epd::wall_lamperti(exact, r, h, gamma, gamma * r, r, kT), simpson / std::sqrt(kT),
+                1e-6);
+  }
+}
+
+void test_accurate_pair()
+{
+  // Jeffrey & Onishi (1984), equal spheres: A11X = 0.9954, A12X = -0.3502.
+  const epd::JeffreyOnishiXA &xa = epd::JeffreyOnishiXA::instance();
+  check_close("J&O A11X(1)", xa.a11(1.0, 1), 0.9954, 1e-4);
+  check_close("J&O A12X(1)", xa.a12(1.0), -0.3502, 2e-4);
+  check_close("A22X(1) = A11X(1)", xa.a11(1.0, 2), xa.a11(1.0, 1), 1e-14);
+  check_close("constant table", epd::PairResistanceConstant::at(0.3),
+              epd::PairResistanceConstant::exact(0.3), 1e-4);
+  // Exact X11A, X12A (Lamb's method, Wilson 2013; tabulated by Townsend 2023 in
+  // Pecnut/stokesian-dynamics, scalars_general_resistance_midfield.txt) at s' = 2 + xi, in the
+  // relative resistance under equal and opposite forces less the Stokes drags in series, in units
+  // of 6 pi mu a_large: det A/(A11 + A22 + 2 A12) - lam/(1+lam).
+  struct Row {
+    double lam, s, x11, x12, x22, tol;
+  };
+  const Row rows[] = {{1.0, 2.025, 11.8308730, -11.1842820, 11.8308730, 5e-4},
+                      {1.0, 2.05, 6.67965088, -6.03161686, 6.67965088, 1.5e-3},
+                      {1.0, 2.1, 4.03209762, -3.38119748, 4.03209762, 5e-3},
+                      {0.1, 2.025, 1.73970049, -0.743612511, 7.47673098, 2e-3},
+                      {0.1, 2.05, 1.42430903, -0.428621034, 4.33118215, 1e-2}};
+  for (const Row &w : rows) {
+    const double a11 = w.x11, a22 = w.lam * w.x22, a12 = w.x12;
+    const double beta = (a11 * a22 - a12 * a12) / (a11 + a22 + 2 * a12) - w.lam / (1 + w.lam);
+    const double big = 2e-6, small = w.lam * big, h = (w.s - 2.0) * 0.5 * (big + small);
+    epd::PairLubrication lub{mu, 1.0, 4e-10};
+    lub.model = epd::ResistanceModel::accurate;
+    check_close("J&O pair vs exact lam=" + std::to_string(w.lam) + " s'=" + std::to_string(w.s),
+                lub.resistance(big, small, h), epd::stokes_resistance(mu, big) * beta, w.tol);
+  }
+  epd::PairLubrication lub{mu, 1.0, 4e-10};
+  const epd::PairLubrication paper = lub;
+  lub.model = epd::ResistanceModel::accurate;
+  const double ri = 1e-6, rj = 3e-6;
+  for (double h : {1e-9, 1e-7, 1e-6, 2e-6})
+    check_true("accurate pair symmetric bits h=" + std::to_string(h),
+               lub.resistance(ri, rj, h) == lub.resistance(rj, ri, h));
+  epd::PairLubrication no_floor = lub, paper_no_floor = paper;
+  no_floor.gap_floor = paper_no_floor.gap_floor = 1e-20;
+  check_close("accurate -> paper at contact", no_floor.resistance(ri, rj, 1e-12 * ri),
+              paper_no_floor.resistance(ri, rj, 1e-12 * ri), 1e-4);
+  const double cut = epd::pair_cutoff_gap(ri, rj, 1.0);
+  check_true("accurate pair 0 at the cut-off", lub.resistance(ri, rj, cut) == 0.0);
+  check_true("accurate pair small near the cut-off",
+             lub.resistance(ri, rj, cut * (1 - 1e-6)) < 1e-9 * lub.resistance(ri, rj, 0.5 * cut));
+  const double xi = 2.0 * 0.5 * cut / (ri + rj);
+  check_close("untapered at half the cut-off", lub.resistance(ri, rj, 0.5 * cut),
+              epd::stokes_resistance(mu, rj) * epd::pair_relative_factor(xi, ri / rj), 1e-14);
+}
+
 void test_scales()
 {
   const epd::SceneParameters p;    // the paper's section 2.3 settings
@@ -317,6 +418,8 @@ int main()
   test_pair_vdw();
   test_pair_double_layer();
   test_wall_lubrication();
+  test_accurate_wall();
+  test_accurate_pair();
   test_scales();
   test_exponential_step();
   std::printf("%d passed, %d failed\n", passed, failed);
