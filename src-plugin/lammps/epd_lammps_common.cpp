@@ -34,6 +34,19 @@ double EPD::parse_positive(LAMMPS *lmp, const std::string &command, const std::s
   return value;
 }
 
+epd::ResistanceModel EPD::parse_resistance_model(LAMMPS *lmp, const std::string &command,
+                                                 const std::string &style,
+                                                 const std::string &keyword, int narg, char **arg,
+                                                 int index)
+{
+  if (index >= narg)
+    lmp->error->all(FLERR, "Illegal {} command: {} expects paper or accurate", command, keyword);
+  if (strcmp(arg[index], "paper") == 0) return epd::ResistanceModel::paper;
+  if (strcmp(arg[index], "accurate") == 0) return epd::ResistanceModel::accurate;
+  lmp->error->all(FLERR, "{} {} must be paper or accurate, got {}", style, keyword, arg[index]);
+  return epd::ResistanceModel::paper;
+}
+
 void EPD::require_si_and_spheres(LAMMPS *lmp, const std::string &style)
 {
   if (strcmp(lmp->update->unit_style, "si") != 0)

@@ -5,6 +5,7 @@
 #define LMP_EPD_LAMMPS_COMMON_H
 
 #include "epd_checks.h"
+#include "epd_resistance.h"
 #include "pointers.h"
 
 #include <functional>
@@ -23,6 +24,12 @@ namespace EPD {
   double parse_positive(LAMMPS *lmp, const std::string &command, const std::string &style,
                         const std::string &keyword, int narg, char **arg, int index,
                         bool allow_zero = false);
+
+  // The law after `keyword`: paper or accurate (epd_resistance.h); anything else is an error
+  // naming `style` and the keyword.
+  epd::ResistanceModel parse_resistance_model(LAMMPS *lmp, const std::string &command,
+                                              const std::string &style, const std::string &keyword,
+                                              int narg, char **arg, int index);
 
   // Errors unless the run uses units si and atoms carry radius and per-atom mass.
   void require_si_and_spheres(LAMMPS *lmp, const std::string &style);

@@ -95,6 +95,9 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
     } else if (strcmp(key, "wall_hmin") == 0) {
       wall_lub.gap_floor = positive(key, iarg + 1);
       iarg += 2;
+    } else if (strcmp(key, "wall_resistance") == 0) {
+      wall_lub.model = EPD::parse_resistance_model(lmp, cmd, STYLE, key, narg, arg, iarg + 1);
+      iarg += 2;
     } else {
       error->all(FLERR, "Unknown fix epd/field keyword: {}", key);
     }

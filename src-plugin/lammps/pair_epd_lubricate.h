@@ -28,11 +28,12 @@ class PairEPDLubricate : public PairEPDGapBase {
   double single(int, int, int, int, double, double, double, double &) override;
 
   // For fix epd/integrate, which integrates the lubrication resistance implicitly.
-  epd::PairLubrication lubrication() const { return {viscosity, cutoff_factor, gap_floor}; }
+  epd::PairLubrication lubrication() const { return {viscosity, cutoff_factor, gap_floor, model}; }
 
  protected:
   double viscosity;
-  bool resistance_elsewhere;    // fix epd/integrate applies the force instead
+  epd::ResistanceModel model;    // keyword resistance: paper (Eq 17) or accurate
+  bool resistance_elsewhere;     // fix epd/integrate applies the force instead
   void write_style_settings(FILE *) override;
   void read_style_settings(FILE *) override;
 };
