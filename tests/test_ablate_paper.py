@@ -33,9 +33,13 @@ def test_ablate_small(tmp_path):
     proc = subprocess.run([EPD, "ablate", "--out", str(tmp_path), *SMALL], capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    rows = (tmp_path / "ablation.md").read_text().splitlines()[2:]
+    text = (tmp_path / "ablation.md").read_text()
+    rows = [r for r in text.splitlines()[2:] if r.startswith("|")]
     assert [r.split("|")[1].strip() for r in rows] == ["full model", "no inertia",
-                                                        "no lubrication", "no vdW"]
+                                                        "no lubrication", "no vdW",
+                                                        "accurate resistances"]
+    assert "Accurate resistances against the full model" in text
+    assert "over 12 particles" in text
     for r in rows:
         assert r.split("|")[2].strip() == "12/12"
     # Without lubrication the particles arrive on their straight-line schedule (no delay from the

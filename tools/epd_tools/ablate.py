@@ -1,9 +1,12 @@
 """`epd ablate`: which force makes fine particles deposit first?
 
 Reruns the paper's EPD scene (inputs/in.paper_epd) with each of inertia, lubrication (pair and
-electrode) and van der Waals switched off alone, and compares with the full model: the rank
-correlation of deposition time with radius, and the mean delay per size class, where the delay
-of a particle is its deposition time minus its straight-line travel time (x0 - R)/v_inf.
+electrode) and van der Waals switched off alone, and with the accurate lubrication resistances
+(Jeffrey & Onishi pair, Brenner electrode: `resistance accurate`) instead of the paper's
+leading-order Eqs 17 and 19, and compares with the full model: the rank correlation of
+deposition time with radius, and the mean delay per size class, where the delay of a particle is
+its deposition time minus its straight-line travel time (x0 - R)/v_inf; for the accurate
+resistances also the change of each particle's deposition time.
 Writes ablation.csv, ablation.md and ablation.png, and prints the table.
 """
 
@@ -17,6 +20,7 @@ import numpy as np
 
 from . import core, deposition
 from .deplog import read_deposition_log
+from .report_common import describe_change, time_change
 from .dump import read_dump
 from .paper import add_progress_options, add_var_option, run_paper_scene, var_arguments
 
@@ -25,6 +29,7 @@ VARIANTS = {
     "no inertia": ["-var", "inertia", "no"],
     "no lubrication": ["-var", "lubrication", "no"],
     "no vdW": ["-var", "vdw", "no"],
+    "accurate resistances": ["-var", "resistance", "accurate"],
 }
 
 
@@ -38,7 +43,7 @@ def summarize(cost: dict, nclasses: int, vinf: float) -> dict:
                 rho_time_radius=deposition.spearman(dep.radius[isdep], dep.time[isdep]),
                 rho_delay_radius=deposition.spearman(dep.radius[isdep], dep.delay[isdep]),
                 last=float(np.nanmax(dep.time)), classes=classes, steps=cost["steps"],
-                loop_time=cost["loop_time"])
+                loop_time=cost["loop_time"], times=log.by_id("time"))
 
 
 def cmd_ablate(args: argparse.Namespace) -> int:
@@ -69,6 +74,9 @@ def cmd_ablate(args: argparse.Namespace) -> int:
             fh.write(",".join(row) + "\n")
     md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     md += ["| " + " | ".join(row) + " |" for row in rows]
+    change = time_change(results["full model"]["times"], results["accurate resistances"]["times"])
+    md += ["", describe_change(change, "Accurate resistances against the full model (paper's "
+                                       "Eqs 17, 19)") + "."]
     (out / "ablation.md").write_text("\n".join(md) + "\n")
 
     import matplotlib

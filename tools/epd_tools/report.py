@@ -15,7 +15,9 @@ Reference cases (numbers as in the issue)
      only, h = R -> 1e-2 R; (b) with van der Waals capture to the gap floor (1.001 hmin).  Reference:
      the same scheme at an 8x smaller xfrac / dt than the finest of its ladder.
   4  the paper's EPD scene (inputs/in.paper_epd): error = largest relative error of the
-     per-particle deposition times against a run at a 10x smaller xfrac.
+     per-particle deposition times against a run at a 10x smaller xfrac; one more run with the
+     accurate resistances (`-var resistance accurate`) gives the change of the deposition
+     times against the paper's Eqs 17, 19 (row "4 paper scene, accurate resistances").
 
 Every run is a LAMMPS deck from inputs/ driven with -var overrides in DIR/work/...; the loop
 time is LAMMPS's "Loop time".  Outputs: DIR/report.csv, DIR/report.md, DIR/work_precision.png.
@@ -161,7 +163,10 @@ def write_markdown(rows: list[Row], path: Path, bench: list[str], meta: str) -> 
     lines += ["", "Errors: case 1 max |v - v_Eq24|/v_inf over the run (10 tau0); case 2 |t - t_ref|"
               "/t_ref with t_ref = [(h0 - h) + R ln(h0/h)]/v_inf; case 3 |t - t_ref|/t_ref against "
               "the same scheme at 8x smaller dt/xfrac (the `reference` rows); case 4 max over "
-              "particles of |t_i - t_i,ref|/t_i,ref against xfrac 10x smaller. Loop time = LAMMPS "
+              "particles of |t_i - t_i,ref|/t_i,ref against xfrac 10x smaller, except the row "
+              "`accurate resistances`: there the largest change of a deposition time with "
+              "the Jeffrey-Onishi / Brenner resistances against the paper's Eqs 17, 19 at the "
+              "same xfrac (a model change, not plotted). Loop time = LAMMPS "
               "`Loop time` (one core). Error 0 (exact to round-off) is plotted at "
               f"{ERROR_FLOOR:g}.", ""]
     path.write_text("\n".join(lines))
@@ -182,7 +187,7 @@ def plot(rows: list[Row], path: Path) -> None:
         series: dict[str, list[Row]] = {}
         for r in sel:
             if r.status in ("ok", "incomplete") and not math.isnan(r.error) \
-                    and not math.isnan(r.loop_time_s):
+                    and not math.isnan(r.loop_time_s) and r.role != "comparison":
                 series.setdefault(r.series, []).append(r)
         for name, pts in series.items():
             pts = sorted(pts, key=lambda r: r.steps)

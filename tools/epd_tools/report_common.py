@@ -56,7 +56,7 @@ class Row:
     note: str = ""
     wall_s: float = math.nan
     series: str = ""       # plot line label
-    role: str = "ladder"   # ladder | reference | estimate
+    role: str = "ladder"   # ladder | reference | estimate | comparison (a model change)
 
     def csv_row(self) -> list:
         def num(v, fmt="{:.6g}"):
@@ -65,6 +65,31 @@ class Row:
                 num(self.loop_time_s), num(self.error, "{:.3e}"), self.param_name, self.status,
                 self.note]
 
+
+
+# --- deposition times of two runs of the same scene ---------------------------------------------
+def time_change(base: dict[int, float], other: dict[int, float]) -> dict:
+    """Per particle deposited in both: (t_other - t_base) / t_base. Median and largest |change|
+    (with its id and sign), mean signed change, count, and the last deposition times."""
+    common = sorted(set(base) & set(other))
+    if not common:
+        return dict(n=0, median=math.nan, largest=math.nan, worst=-1, mean=math.nan,
+                    last_base=math.nan, last_other=math.nan)
+    change = np.array([(other[i] - base[i]) / base[i] for i in common])
+    k = int(np.argmax(np.abs(change)))
+    return dict(n=len(common), median=float(np.median(np.abs(change))), largest=float(change[k]),
+                worst=common[k], mean=float(np.mean(change)), last_base=max(base.values()),
+                last_other=max(other.values()))
+
+
+def describe_change(c: dict, what: str) -> str:
+    """One sentence on time_change(base, other): what = the change (e.g. 'accurate resistances')."""
+    if c["n"] == 0:
+        return f"{what}: no particle deposited in both runs"
+    return (f"{what}: deposition times change by {100 * c['mean']:+.2f} % on average "
+            f"(median |change| {100 * c['median']:.2f} %, largest {100 * c['largest']:+.2f} % at "
+            f"id {c['worst']}) over {c['n']} particles; last deposition {c['last_base']:.6g} s -> "
+            f"{c['last_other']:.6g} s")
 
 
 # --- running LAMMPS ----------------------------------------------------------------------------

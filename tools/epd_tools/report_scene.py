@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from .deplog import read_deposition_log_if_present
-from .report_common import HMIN, PAPER, V_INF, Row, loop, run_lmp, tau0
+from .report_common import (HMIN, PAPER, V_INF, Row, describe_change, loop, run_lmp, tau0,
+                            time_change)
 from .runner import LmpRun, loop_line
 
 
@@ -45,6 +46,8 @@ def case4(out: Path, quick: bool, log) -> list[Row]:
                                deplog="deposition.log", dumpfile="dump.paper_epd"),
                           timeout=limit + 120)
             results[p] = (res, deposition_times(res))
+        if not extra:
+            base = results[default]
         ref = results[ref_p][1]
         t_dep = max(ref.values()) if ref else math.nan
         if finished(results.get(ref_p)):
@@ -107,7 +110,35 @@ def case4(out: Path, quick: bool, log) -> list[Row]:
                     row.status = "incomplete"
             rows.append(row)
             log(row)
+    rows.append(accurate_resistances(out, base, default, walltime, log))
     return rows
+
+
+def accurate_resistances(out: Path, base: tuple[LmpRun, dict], p: float, walltime: float,
+                         log) -> Row:
+    """The paper scene at the default xfrac with `resistance accurate` (Jeffrey & Onishi pair,
+    Brenner electrode): its `error` column is the largest relative change of a deposition time
+    against the paper's Eqs 17, 19 at the same xfrac (a change of the model, not an error)."""
+    limit = max(walltime, 3.0 * base[0].wall_s)
+    res = run_lmp("in.paper_epd", out / "work" / "case4" / f"resistance_accurate_xfrac_{p:g}",
+                  dict(xfrac=p, resistance="accurate", walltime=f"{limit:.0f}", nthermo=100,
+                       deplog="deposition.log", dumpfile="dump.paper_epd"), timeout=limit + 120)
+    row = Row("4 paper scene, accurate resistances", 4, "adapt", "xfrac", p,
+              series="adapt resistance=accurate", wall_s=res.wall_s, role="comparison")
+    if not res.ok:
+        row.status, row.note = res.failure()
+    else:
+        row.loop_time_s, row.steps = loop(res)
+        dep = deposition_times(res)
+        change = time_change(base[1], dep)
+        row.error = abs(change["largest"])
+        row.note = (scene_status(res, dep) + "; " +
+                    describe_change(change, "against the paper's resistances at this xfrac") +
+                    " (the error column is that largest |change|)")
+        if not (finished((res, dep)) and finished(base)):
+            row.status = "incomplete"
+    log(row)
+    return row
 
 
 def deposition_times(res, column: str = "time") -> dict[int, float]:
