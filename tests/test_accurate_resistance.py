@@ -307,7 +307,8 @@ def test_accurate_wall_force(tmp_path):
 def test_accurate_wall_lone_approach_matches_solve_ivp(tmp_path):
     """A lone overdamped 5-um sphere from h0 = R to deposit freeze at hmin = 1e-3 R under fix
     epd/integrate with `wall_resistance accurate`: the deposition time matches solve_ivp of
-    lambda(h) dh/dt = -v_inf (Brenner's series above) to 2e-3, and differs from the paper's
+    lambda(h) dh/dt = -v_inf (Brenner's series above) to 5e-4 (6e-5 measured at xfrac 0.02, 3.4e-4
+    at 0.05: second order), and differs from the paper's
     closed form [(h0 - h) + R ln(h0/h)]/v_inf by more than 2 % (3.3 %)."""
     R = 5e-6
     h0, hmin = R, 1e-3 * R
@@ -331,7 +332,7 @@ def test_accurate_wall_lone_approach_matches_solve_ivp(tmp_path):
     sol = solve_ivp(rhs, (0.0, 1e6), [h0], events=hit, rtol=1e-10, atol=1e-3 * hmin,
                     method="LSODA")
     t_ref = sol.t_events[0][0]
-    assert tdep == pytest.approx(t_ref, rel=2e-3), (tdep, t_ref)
+    assert tdep == pytest.approx(t_ref, rel=5e-4), (tdep, t_ref)
     t_paper = ((h0 - hmin) + R * math.log(h0 / hmin)) / V_INF
     assert abs(t_ref / t_paper - 1) > 0.02, (tdep, t_ref, t_paper)  # 3.3 %: ten times the tolerance
 
