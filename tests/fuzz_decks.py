@@ -190,6 +190,8 @@ def pair_lines(draw, wild=False):
     lub = Grammar(draw, wild)
     lub.keyword("epd/lubricate", lub.value("mu", 1e-4, 1.0))
     draw(gap_keywords(lub))
+    if draw(st.integers(0, 2)) == 0:
+        lub.keyword("resistance", draw(st.sampled_from(["paper", "accurate"])))
     vdw = Grammar(draw, wild)
     vdw.keyword("epd/vdw")
     draw(gap_keywords(vdw))
@@ -230,6 +232,8 @@ def field_line(draw, walls: list[Wall], periodic: tuple[bool, bool, bool], wild=
         g.keyword("wall_hmin", g.value("wall_hmin", 1e-10, 1e-8))
     if walls and draw(st.integers(0, 3)) == 0:
         g.keyword("wall_lubrication", draw(st.sampled_from(["yes", "no"])))
+    if walls and draw(st.integers(0, 2)) == 0:
+        g.keyword("wall_resistance", draw(st.sampled_from(["paper", "accurate"])))
     words = g.words
     # keywords in any order: the grammar does not fix it
     pairs, k = [], 0
