@@ -9,6 +9,7 @@
   O(1) constants from their series (the recurrence reimplemented here, partial sums averaged
   over m = 30..60) in the relative resistance of docs/pair_epd_lubricate.rst;
   F_j = -F_i exactly for unequal radii, the same bits with newton on/off and on 1 or 2 ranks;
+  an approach onto a deposited sphere under fix epd/integrate against a quadrature;
 * a restart keeps the choice; bad values are errors naming the style and the keyword.
 The paper's law stays the default: the rest of the suite runs unchanged.
 """
@@ -335,6 +336,59 @@ def test_accurate_wall_lone_approach_matches_solve_ivp(tmp_path):
     assert tdep == pytest.approx(t_ref, rel=5e-4), (tdep, t_ref)
     t_paper = ((h0 - hmin) + R * math.log(h0 / hmin)) / V_INF
     assert abs(t_ref / t_paper - 1) > 0.02, (tdep, t_ref, t_paper)  # 3.3 %: ten times the tolerance
+
+
+def test_accurate_pair_approach_to_deposited_sphere(tmp_path):
+    """A 5-um sphere driven by the field onto a deposited 10-um sphere (lam = 0.5) under fix
+    epd/integrate with `resistance accurate`, from h0 = 1.2 max R (outside the cut-off, through
+    the taper) to deposit freeze at 5 nm: the deposition time matches the quadrature of
+    (6 pi mu R2 + beta(h)) / (6 pi mu R2 v_inf) dh with beta of the J&O reference above, to 2e-4
+    (1.4e-5 measured), and differs from the same with Eq 17 by more than 2 % (7.4 %)."""
+    r1, r2, hdep = 10e-6, 5e-6, 5e-9
+    h0 = 1.2 * r1
+    x1 = r1 + 0.5 * hdep                           # within hmin of the electrode: deposited
+    box = ((0.0, 20 * r1), (-5 * r1, 5 * r1), (-5 * r1, 5 * r1))
+    write_sphere_data(tmp_path / "data.txt", box, [r1, r2], 2500.0,
+                      [[x1, 0, 0], [x1 + r1 + r2 + h0, 0, 0]], v=[[0, 0, 0], [-V_INF, 0, 0]])
+    deck = f"""units si
+atom_style sphere
+atom_modify map array
+boundary f p p
+comm_modify vel yes
+read_data data.txt
+neighbor 5e-6 bin
+neigh_modify every 1 delay 0 check yes
+pair_style epd/lubricate {fmt(MU)} resistance accurate
+pair_coeff * *
+fix epd all epd/field efield {fmt(E_FIELD)} 0 0 zeta {fmt(ZETA)} viscosity {fmt(MU)} \
+permittivity {fmt(EPS_R)} wall xlo 0.0
+fix int all epd/integrate adapt 0.02 1e-12 1e3 deposit freeze hmin {fmt(hdep)} log dep.log
+variable ndep equal f_int
+fix stop all halt 1 v_ndep >= 2 error continue
+timestep 1e-6
+run 100000
+"""
+    run_lammps(deck, tmp_path)
+    rows = [ln.split() for ln in (tmp_path / "dep.log").read_text().splitlines()
+            if not ln.startswith("#")]
+    assert [(int(r[1]), int(r[6])) for r in rows] == [(1, -1), (2, 1)], rows
+    tdep = float(rows[1][0])
+    gamma = 6 * math.pi * MU * r2
+    xs, ws = np.polynomial.legendre.leggauss(64)
+
+    def quadrature(beta):
+        edges = np.linspace(math.log(hdep), math.log(h0), 61)
+        total = 0.0
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            h = np.exp(0.5 * (hi - lo) * xs + 0.5 * (hi + lo))
+            b = np.array([beta(g) if g <= r1 else 0.0 for g in h])
+            total += 0.5 * (hi - lo) * np.sum(ws * (gamma + b) / (gamma * V_INF) * h)
+        return total
+    t_ref = quadrature(lambda g: accurate_pair_resistance(r1, r2, g))
+    rr = 2 * r1 * r2 / (r1 + r2)
+    t_eq17 = quadrature(lambda g: 3 * math.pi * MU * rr ** 2 / (2 * max(g, HMIN)))
+    assert tdep == pytest.approx(t_ref, rel=2e-4), (tdep, t_ref, t_eq17)
+    assert abs(t_ref / t_eq17 - 1) > 0.02, (t_ref, t_eq17)
 
 
 # --- bad input --------------------------------------------------------------------------------
