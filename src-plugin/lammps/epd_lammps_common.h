@@ -6,6 +6,7 @@
 
 #include "epd_checks.h"
 #include "epd_host_api.h"
+#include "epd_resistance.h"
 #include "pointers.h"
 
 #include <functional>
@@ -28,6 +29,12 @@ namespace EPD {
   double parse_positive(LAMMPS *lmp, const std::string &command, const std::string &style,
                         const std::string &keyword, int narg, char **arg, int index,
                         bool allow_zero = false);
+
+  // The law after `keyword`: paper or accurate (epd_resistance.h); anything else is an error
+  // naming `style` and the keyword.
+  epd::ResistanceModel parse_resistance_model(LAMMPS *lmp, const std::string &command,
+                                              const std::string &style, const std::string &keyword,
+                                              int narg, char **arg, int index);
 
   // Errors unless the run uses units si and atoms carry radius and per-atom mass.
   void require_si_and_spheres(LAMMPS *lmp, const std::string &style);
