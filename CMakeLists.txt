@@ -28,6 +28,12 @@ option(EPD_BUILD_PLUGIN "Build the LAMMPS plugin (off: only the physics core tes
 # --- host-independent physics core --------------------------------------------------------------
 add_library(epd_core INTERFACE)
 target_include_directories(epd_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/core)
+# the integrator's algorithm (epd_integrate.h), compiled into each program that uses it
+set(EPD_ALGORITHM_SOURCES
+  src-plugin/core/epd_assembly.cpp
+  src-plugin/core/epd_step_control.cpp
+  src-plugin/core/epd_advance.cpp
+  src-plugin/core/epd_events.cpp)
 
 # C interface of the core for the Python tools (ctypes)
 add_library(epdcore SHARED src-plugin/core/epd_core_capi.cpp)
@@ -40,10 +46,17 @@ target_link_libraries(epd_core_tests PRIVATE epd_core)
 target_compile_options(epd_core_tests PRIVATE -Wall -Wextra)
 add_test(NAME epd_core_tests COMMAND epd_core_tests)
 # the integrator's algorithm on a one-rank serial host (no LAMMPS)
-add_executable(epd_algorithm_tests src-plugin/core/tests/test_epd_algorithm.cpp)
+add_executable(epd_algorithm_tests src-plugin/core/tests/test_epd_algorithm.cpp
+                                   ${EPD_ALGORITHM_SOURCES})
 target_link_libraries(epd_algorithm_tests PRIVATE epd_core)
 target_compile_options(epd_algorithm_tests PRIVATE -Wall -Wextra)
 add_test(NAME epd_algorithm_tests COMMAND epd_algorithm_tests)
+# the whole integrator (epd_integrate.h) on the serial host of src-plugin/core/tests/serial_host.h
+add_executable(epd_integrate_tests src-plugin/core/tests/test_epd_integrate.cpp
+                                   ${EPD_ALGORITHM_SOURCES})
+target_link_libraries(epd_integrate_tests PRIVATE epd_core)
+target_compile_options(epd_integrate_tests PRIVATE -Wall -Wextra)
+add_test(NAME epd_integrate_tests COMMAND epd_integrate_tests)
 
 if(NOT EPD_BUILD_PLUGIN)
   return()
@@ -93,8 +106,12 @@ add_library(epdplugin MODULE
   src-plugin/lammps/pair_epd_vdw.cpp
   src-plugin/lammps/pair_epd_yukawa.cpp
   src-plugin/lammps/fix_epd_field.cpp
-  src-plugin/lammps/fix_epd_integrate.cpp)
+  src-plugin/lammps/fix_epd_integrate.cpp
+  ${EPD_ALGORITHM_SOURCES})
 target_link_libraries(epdplugin PRIVATE epd_core)
+if(LAMMPS_SIZES STREQUAL "BIGBIG")
+  target_compile_definitions(epdplugin PRIVATE EPD_TAG_INT64)    # epd::tag_t = tagint
+endif()
 target_include_directories(epdplugin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/lammps
                                              ${LAMMPS_HEADERS} ${epd_mpi_include})
 target_compile_definitions(epdplugin PRIVATE LAMMPS_${LAMMPS_SIZES})

@@ -1,5 +1,6 @@
 """The C++ core's unit tests, run from pytest: the physics (build/epd_core_tests) and the
-integrator's algorithm on a one-rank serial host (build/epd_algorithm_tests)."""
+integrator's algorithm on a one-rank serial host (build/epd_algorithm_tests, and the whole
+integrator in build/epd_integrate_tests)."""
 
 import re
 import subprocess
@@ -9,7 +10,8 @@ import pytest
 from lammps_runner import REPO
 
 
-@pytest.mark.parametrize("name, at_least", [("epd_core_tests", 50), ("epd_algorithm_tests", 25)])
+@pytest.mark.parametrize("name, at_least", [("epd_core_tests", 50), ("epd_algorithm_tests", 25),
+                                            ("epd_integrate_tests", 40)])
 def test_core_unit_tests_pass(name, at_least):
     binary = REPO / "build" / name
     assert binary.is_file(), f"build/{name} missing: run tools/setup.sh"

@@ -7,6 +7,8 @@
 #include "epd_physics.h"
 #include "epd_brownian.h"
 #include "epd_step_solver.h"
+#include "checks.h"
+#include "serial_host.h"
 
 #include <cmath>
 #include <cstdio>
@@ -15,31 +17,10 @@
 
 namespace {
 
-int passed = 0, failed = 0;
+using epd_test::check_close;
+using epd_test::check_true;
 
-void check_close(const std::string &name, double got, double want, double tol, bool absolute)
-{
-  const double err = absolute ? std::fabs(got - want)
-                              : std::fabs(got - want) / std::max(std::fabs(want), 1e-300);
-  const bool ok = std::isfinite(got) && err <= tol;
-  (ok ? passed : failed)++;
-  std::printf("%s %s: got %.17g want %.17g %s err %.3g (tol %.1g)\n", ok ? "PASS" : "FAIL",
-              name.c_str(), got, want, absolute ? "abs" : "rel", err, tol);
-}
-
-void check_true(const std::string &name, bool cond)
-{
-  (cond ? passed : failed)++;
-  std::printf("%s %s\n", cond ? "PASS" : "FAIL", name.c_str());
-}
-
-// One rank, no ghost atoms: exchanges and sums are the identity.
-class SerialHost : public epd::SolverHost {
- public:
-  void forward(double *, int) override {}
-  void reverse_sum(double *, int) override {}
-  void sum(double *, int) override {}
-};
+using epd_test::SerialHost;
 
 constexpr double mu = 1e-3, hmin = 4e-10;
 
@@ -320,6 +301,5 @@ int main()
   test_release_and_capture();
   test_wall_contact_and_coupling();
   test_lone_approach();
-  std::printf("%d passed, %d failed\n", passed, failed);
-  return failed == 0 ? 0 : 1;
+  return epd_test::summary();
 }

@@ -1,0 +1,264 @@
+// The two-pass step of epd::Integrator: predictor with the resistances at the step's start,
+// corrector at its midpoint (Fixman's midpoint with Brownian forces), the coupled solve, and
+// the safeguards of the step (finite numbers, largest move).
+
+#include "epd_brownian.h"
+#include "epd_checks.h"
+#include "epd_integrate.h"
+
+#include <charconv>
+#include <cmath>
+
+namespace epd {
+
+namespace {
+  // A number as its shortest round-trip decimal text (as LAMMPS' fmt prints "{}").
+  std::string text_of(double value)
+  {
+    char buf[64];
+    const auto res = std::to_chars(buf, buf + sizeof(buf), value);
+    return std::string(buf, res.ptr);
+  }
+}    // namespace
+
+void Integrator::advance(double dt, double t_start, std::uint64_t step,
+                         std::vector<DepositionEvent> &events)
+{
+  step_number = step;
+  double **x = s.x;
+  double **v = s.v;
+  const int nlocal = s.nlocal;
+
+  // Pass 1 with the resistances at the start of the step; pass 2 with those at its midpoint,
+  // which makes the position-dependent lubrication second order in the step.
+  const bool brownian = settings.temperature > 0.0;
+  if (brownian) brownian_forces(dt);
+  advance_free(dt, false);
+  if (resistance_varies()) {
+    for (int i = 0; i < nlocal; i++) {
+      const double scale = is_free(status[i]) ? 0.5 : (is_prescribed(status[i]) ? 0.5 * dt : 0.0);
+      for (int d = 0; d < 3; d++) half[i][d] = scale * (is_free(status[i]) ? disp[i][d] : v[i][d]);
+    }
+    host->forward(half.flat(), 3);
+    const int nall = nlocal + s.nghost;
+    for (int i = 0; i < nall; i++)
+      for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
+    assemble(xmid.rows(), true);
+    if (brownian) add_brownian_forces();    // Fixman's midpoint: x_n's force, x*'s mobility
+    advance_free(dt, true);
+  }
+
+  advance_lone(dt, t_start, events);
+
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free(status[i])) {
+      if (is_frozen(status[i]))
+        for (int d = 0; d < 3; d++) v[i][d] = 0.0;
+      continue;
+    }
+    for (int d = 0; d < 3; d++) v[i][d] = vnew[i][d];
+  }
+  if (brownian) project_held_gaps(dt);
+
+  check_finite_step(dt);
+  clamp_moves();
+  host->forward(disp.flat(), 3);    // deposited partners move too with deposit contact
+
+  locate_events(dt, t_start, events);
+  if (settings.freeze) held_deposits(dt, t_start, events);
+
+  // Positions after every event is found (the partners' gaps are those of the step's start).
+  for (int i = 0; i < nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    for (int d = 0; d < 3; d++) x[i][d] += disp[i][d];
+
+    if (s.omega && s.torque && !(settings.freeze && rec.deposit_time[i] >= 0.0)) {
+      const double moment = 0.4 * s.rmass[i] * s.radius[i] * s.radius[i];
+      for (int d = 0; d < 3; d++) s.omega[i][d] += dt * s.torque[i][d] / moment;
+    } else if (s.omega) {
+      for (int d = 0; d < 3; d++) s.omega[i][d] = 0.0;
+    }
+  }
+}
+
+void Integrator::remember_step()
+{
+  for (int i = 0; i < s.nlocal; i++) {
+    StepHistory h = StepHistory::unpack(rec.history[i]);
+    for (int d = 0; d < 3; d++) {
+      h.x[d] = s.x[i][d];
+      h.f[d] = fstiff[i][d];
+    }
+    h.set = true;
+    h.pack(rec.history[i]);
+  }
+}
+
+// Safeguard of very large fixed steps (as fix nve/limit): no atom moves more than max_move in
+// one step, so none jumps past the neighbour lists or out of a periodic box.
+void Integrator::clamp_moves()
+{
+  double nclamped = 0.0;
+  const double max_move = settings.max_move;
+  for (int i = 0; i < s.nlocal; i++) {
+    if (!is_free(status[i])) continue;
+    const double move =
+        sqrt(disp[i][0] * disp[i][0] + disp[i][1] * disp[i][1] + disp[i][2] * disp[i][2]);
+    if (move <= max_move) continue;
+    for (int d = 0; d < 3; d++) disp[i][d] *= max_move / move;
+    nclamped += 1.0;
+  }
+  host->sum(&nclamped, 1);
+  last_clamped = nclamped;
+}
+
+// A number that is not finite in the step, or in the forces, resistances, new velocities and
+// displacements of the integrated atoms, is an error at once, naming the atom and the term.
+void Integrator::check_finite_step(double dt)
+{
+  const std::string style = "Fix epd/integrate: ";
+  const std::string at_step = " at step " + std::to_string(step_number);
+  if (!(dt > 0.0) || !std::isfinite(dt)) {
+    // every rank has the same step: the first atom stands for all
+    host->stop_at_lowest(1, style + "the time step " + text_of(dt) + at_step +
+                                " is not a finite number > 0");
+    return;
+  }
+  tag_t bad_tag = 0;    // the first atom (lowest ID) of this rank with a non-finite number
+  std::string message;
+  for (int i = 0; i < s.nlocal; i++) {
+    if (!is_free(status[i]) || (bad_tag != 0 && s.tag[i] >= bad_tag)) continue;
+    const double *a = &resistance[6 * (size_t) i];
+    const char *term = !all_finite(s.f[i], 3)    ? "force (pair styles and fixes)"
+                       : !all_finite(a, 6)       ? "resistance"
+                       : !all_finite(s.v[i], 3)  ? "velocity"
+                       : !all_finite(disp[i], 3) ? "displacement"
+                                                 : nullptr;
+    if (!term) continue;
+    const double *bad = term[0] == 'f'   ? s.f[i]
+                        : term[0] == 'r' ? a
+                        : term[0] == 'v' ? s.v[i]
+                                         : disp[i];
+    bad_tag = s.tag[i];
+    message = style + "atom " + std::to_string(s.tag[i]) + " has a non-finite " + term + at_step +
+              " (" + text_of(bad[0]) + " " + text_of(bad[1]) + " " + text_of(bad[2]) +
+              "; time step " + text_of(dt) + " s)";
+  }
+  host->stop_at_lowest(bad_tag, message);
+}
+
+// New velocities (vnew) and displacements (disp) of the free atoms for the assembled system.
+void Integrator::advance_free(double dt, bool corrector)
+{
+  const int nlocal = s.nlocal;
+  // The corrector pass starts its solve from the predictor's velocities.
+  if (corrector)
+    for (int i = 0; i < nlocal; i++)
+      for (int d = 0; d < 3; d++) vpred[i][d] = vnew[i][d];
+  for (int i = 0; i < nlocal; i++) {
+    if (free_flag[i]) steps[i].set_step(dt);
+    for (int d = 0; d < 3; d++) {
+      vnew[i][d] = s.v[i][d];    // atoms not integrated here keep theirs and do not move
+      disp[i][d] = 0.0;
+    }
+  }
+  solver.tol = settings.cg_tol;
+  solver.advance(*host, nlocal, nlocal + s.nghost, dt, steps, free_flag.data(), s.v, fext.rows(),
+                 couplings, contacts, vnew.rows(), disp.rows(), constrained,
+                 corrector ? vpred.rows() : nullptr);
+  last_cg_iterations = solver.iterations;
+  last_cg_residual = solver.residual;
+}
+
+// The random force of the step (epd_brownian.h), drawn with the resistances at its start (the
+// assembly at the end of the last step or at setup): per atom and axis the Stokes and electrode
+// part, per lubricated pair one deviate along the line of centres. Each owner adds its atom's
+// share; the deviates are keyed by the IDs and the step, so no communication is needed.
+void Integrator::brownian_forces(double dt)
+{
+  const double kT = settings.kT;
+  double **x = s.x;
+  const double *radius = s.radius;
+  const tag_t *tag = s.tag;
+  const std::uint64_t step = step_number, seed = settings.seed;
+  const double mu = field->params.viscosity;
+  for (int i = 0; i < s.nlocal; i++) {
+    for (int d = 0; d < 3; d++) fbrown[i][d] = 0.0;
+    if (!free_flag[i]) continue;
+    double self[3], normals[6];
+    for (int d = 0; d < 3; d++) self[d] = stokes_resistance(mu, radius[i]);
+    for (const Electrode &w : field->walls) {
+      const double gap = electrode_gap(w, x[i], radius[i]);
+      if (field->wall_lubrication_on && field->wall.acts(radius[i], gap))
+        self[w.dim] += field->wall.resistance(radius[i], gap);
+    }
+    counter_normals6(seed, (std::uint64_t) tag[i], step, normals);
+    for (int d = 0; d < 3; d++) fbrown[i][d] = brownian_force_scale(kT, self[d], dt) * normals[d];
+  }
+  for (const Coupling &c : lubricated) {
+    if (!free_flag[c.i]) continue;
+    const double del[3] = {x[c.i][0] - x[c.j][0], x[c.i][1] - x[c.j][1], x[c.i][2] - x[c.j][2]};
+    const std::uint64_t image = pair_image_key(del, s.period, tag[c.i] < tag[c.j]);
+    const double f =
+        brownian_force_scale(kT, c.beta, dt) *
+        pair_normal(seed, (std::uint64_t) tag[c.i], (std::uint64_t) tag[c.j], step, image);
+    for (int d = 0; d < 3; d++) fbrown[c.i][d] += f * c.n[d];    // -f n on j: n flips there
+  }
+  add_brownian_forces();
+}
+
+void Integrator::add_brownian_forces()
+{
+  for (int i = 0; i < s.nlocal; i++)
+    for (int d = 0; d < 3; d++) fext[i][d] += fbrown[i][d];
+}
+
+// A held pair turns by up to about sqrt(xfrac) R per step under the noise, and its gap, held along
+// the line of centres predicted for the end of the step, then errs by about |turn error|^2/(2r),
+// enough now and then to leave the contact (gap > 1.5 hmin). The end positions are projected
+// back onto the held gap along their actual line of centres, each atom by its share of the pair's
+// Stokes mobility (the Stokes-weighted centre stays put), in a few Jacobi sweeps for clusters.
+void Integrator::project_held_gaps(double dt)
+{
+  const int nlocal = s.nlocal, nall = nlocal + s.nghost;
+  double **x = s.x;
+  const double *radius = s.radius;
+  std::vector<double> &shift = held_shift;
+  for (int sweep = 0; sweep < 3; sweep++) {
+    host->forward(disp.flat(), 3);
+    shift.assign(3 * (size_t) nall, 0.0);
+    double moved = 0.0;
+    for (const Contact &c : contacts) {
+      if (!c.active || c.kind == ContactKind::Wall) continue;
+      const int i = c.i, j = c.j;
+      double del0[3], end[3];
+      for (int d = 0; d < 3; d++) {
+        del0[d] = x[i][d] - x[j][d];
+        end[d] = del0[d] + disp[i][d] - disp[j][d];
+      }
+      const double r = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
+      const double hold = c.closing + c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2];
+      const double excess = r - hold;
+      if (!(excess > 0.0) || r == 0.0) continue;
+      const double mi = 1.0 / radius[i];
+      const double mj = (c.kind == ContactKind::Pair) ? 1.0 / radius[j] : 0.0;
+      for (int d = 0; d < 3; d++) {
+        shift[3 * i + d] -= excess * mi / (mi + mj) * end[d] / r;
+        shift[3 * j + d] += excess * mj / (mi + mj) * end[d] / r;
+      }
+      moved += 1.0;
+    }
+    host->sum(&moved, 1);
+    if (moved == 0.0) break;
+    host->reverse_sum(shift.data(), 3);
+    for (int i = 0; i < nlocal; i++) {
+      if (!free_flag[i]) continue;
+      for (int d = 0; d < 3; d++) {
+        disp[i][d] += shift[3 * i + d];
+        s.v[i][d] += shift[3 * i + d] / dt;
+      }
+    }
+  }
+}
+
+}    // namespace epd

@@ -1,0 +1,175 @@
+/* The algorithm of fix epd/integrate, host-independent: a stiff-stable step of the EPD model.
+   Stokes drag, electrode-wall and pair lubrication are integrated exactly/implicitly
+   (epd_integrator.h, epd_step_solver.h), all other forces explicitly; adaptive step, deposition
+   (freeze or contact), lone sub-steps and Brownian motion.
+
+   A host binds views of its arrays (epd_scene.h) and calls, per step:
+     assemble_start()  at the run's setup and at the end of every step (resistances, contacts)
+     choose_step()     the adaptive step (a collective); the host applies it
+     advance()         the two-pass step: new v and x, the step's deposition events
+     remember_step()   the step history of the stiffness estimate
+   The files: epd_assembly.cpp (pairs, resistances, contacts), epd_step_control.cpp (step
+   limits), epd_advance.cpp (the two-pass step, the solve, Brownian forces), epd_events.cpp
+   (deposition events, lone sub-steps). */
+
+#ifndef EPD_INTEGRATE_H
+#define EPD_INTEGRATE_H
+
+#include "epd_integrator.h"
+#include "epd_scene.h"
+#include "epd_step_solver.h"
+
+#include <vector>
+
+namespace epd {
+
+// Which constraint set the last adaptive step.
+enum LimitKind {
+  LIMIT_NONE,
+  LIMIT_SKIN,
+  LIMIT_WALL,
+  LIMIT_PAIR,
+  LIMIT_STIFFNESS,
+  LIMIT_SLIDE,
+  LIMIT_BROWNIAN
+};
+
+// Per-atom 3-vectors over local + ghost atoms, contiguous (forward-communicable as one array)
+// with row pointers for the double** interfaces.
+class Vec3Array {
+ public:
+  void resize(int n);
+  double **rows() { return rows_.data(); }
+  double *flat() { return data_.data(); }
+  double *operator[](int i) { return rows_[i]; }
+  size_t bytes() const { return data_.capacity() * sizeof(double); }
+
+ private:
+  std::vector<double> data_;
+  std::vector<double *> rows_;
+};
+
+class Integrator {
+ public:
+  IntegrateSettings settings;
+
+  // The views of the host's state, valid until the next call that rebinds them.
+  void bind(const SceneView &scene, const AtomRecords &records, const ElectrodeField &field,
+            const Interactions &laws, Host &host);
+
+  // The linear system at the start of a step (states, near pairs, resistances, contacts).
+  void assemble_start();
+  // Atoms within hmin of an electrode at the run's start deposit at `now`.
+  void deposit_touching(double now, std::vector<DepositionEvent> &events);
+  // The adaptive step (collective, clamped to [dtmin, dtmax]); sets limit_tag and limit_kind.
+  double choose_step(bool at_run_start);
+  // One step of dt from t_start (step number `step`, the key of the random numbers): new
+  // velocities and positions of the integrated atoms, and the step's deposition events.
+  void advance(double dt, double t_start, std::uint64_t step, std::vector<DepositionEvent> &events);
+  // After assemble_start() at the end of a step: the step history of the next stiffness estimate.
+  void remember_step();
+
+  // diagnostics
+  int cg_iterations() const { return last_cg_iterations; }
+  double cg_residual() const { return last_cg_residual; }
+  double coupled_pairs() const { return ncoupled_global; }
+  tag_t limiting_atom() const { return limit_tag; }
+  int limiting_kind() const { return limit_kind; }
+  double clamped() const { return last_clamped; }
+  double active_contacts() const { return solver.nactive; }
+  int solver_sweeps() const { return solver.sweeps; }
+  double substeps() const { return substeps_last; }
+  double memory_usage() const;
+
+ private:
+  SceneView s;
+  AtomRecords rec;
+  const ElectrodeField *field = nullptr;
+  const Interactions *laws = nullptr;
+  Host *host = nullptr;
+  std::uint64_t step_number = 0;
+
+  // per-atom scratch of the current step (local + ghost)
+  std::vector<unsigned char> status;    // AtomState bits, forward-communicated
+  std::vector<double> resistance;       // self-resistance A: xx yy zz xy xz yz (local)
+  Vec3Array fext;                       // explicit force + coupling to prescribed/frozen neighbours
+  Vec3Array fheld;          // explicit force with the adhesion of touching contacts cancelled
+  Vec3Array fstiff;         // explicit force whose stiffness the step resolves (no van der Waals)
+  Vec3Array vterm;          // terminal velocity A^-1 force, for the step control
+  Vec3Array vbound;         // velocity the step control follows (captures as if caught)
+  Vec3Array fcapture;       // the capturing attraction on each atom (step control)
+  Vec3Array vnew, vpred;    // the step's new v; the predictor's (a guess)
+  Vec3Array disp;           // the step's displacement
+  Vec3Array half, xmid;     // half the predictor's displacement; the midpoint positions
+  Vec3Array fbrown;         // the step's random force (Brownian), drawn at its start
+  std::vector<ExponentialStep> steps;
+  std::vector<unsigned char> free_flag;       // per local atom: integrated here
+  std::vector<unsigned char> constrained;     // per local atom: moved by a contact this step
+  std::vector<unsigned char> held;            // per local atom: touching at the step's start
+  std::vector<unsigned char> on_deposit;      // ... touching the deposit or an electrode
+  std::vector<unsigned char> lone;            // per local atom: sub-stepped alone (find_lone)
+  std::vector<int> near_first, near_count;    // per local atom: its run of entries in `near`
+
+  // Pairs within reach of any interaction, found once per step at its start and reused by the
+  // midpoint pass and the step control.
+  struct NearPair {
+    int i, j;
+    bool touching;    // a contact held at the start of the step (gap <= 1.5 hmin)
+  };
+  std::vector<NearPair> near;
+  std::vector<double> capture_closing;    // per near pair: closing speed of a capture, or 0
+  std::vector<Coupling> couplings;        // lubrication between two free atoms
+  std::vector<Coupling> lubricated;       // every lubricated pair of a free atom at the step's
+                                          // start (any partner): the pairs of Brownian forces
+  std::vector<Contact> contacts;          // contact constraints (held and candidates)
+  std::vector<double> held_shift;         // project_held_gaps: the moves of the projection
+  std::vector<FixedPartner> partners;     // advance_lone: the partners of one lone atom
+  StepSolver solver;
+
+  // diagnostics
+  int last_cg_iterations = 0;
+  double last_cg_residual = 0.0;
+  double ncoupled_global = 0.0;
+  tag_t limit_tag = 0;
+  int limit_kind = LIMIT_NONE;
+  double last_clamped = 0.0;
+  double substeps_last = 0.0;
+
+  bool resistance_varies() const;
+  void grow_scratch();
+  // assembly (epd_assembly.cpp)
+  void set_states();
+  void find_near_pairs();
+  void find_held();
+  void find_lone();
+  void assemble(double **x, bool midpoint);
+  void add_self_resistances(double **x);
+  void add_midpoint_surface_forces(double **x);
+  void add_pair_resistances(double **x, bool midpoint);
+  void add_contacts(double **x);
+  bool contact_partner(int i, int j) const;
+  bool contact_holds(int i, int j, double gap) const;
+  bool capturing(int i, int j, double gap, double closing) const;
+  // fpair (F_i = fpair del) of the van der Waals and/or double-layer force of a pair.
+  double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const;
+  // step control (epd_step_control.cpp)
+  double step_limit(bool at_run_start);
+  void follow_captures();
+  // the step (epd_advance.cpp)
+  void advance_free(double dt, bool corrector);
+  void brownian_forces(double dt);
+  void add_brownian_forces();
+  void project_held_gaps(double dt);
+  void clamp_moves();
+  void check_finite_step(double dt);
+  // events (epd_events.cpp)
+  void locate_events(double dt, double t_start, std::vector<DepositionEvent> &events);
+  void advance_lone(double dt, double t_start, std::vector<DepositionEvent> &events);
+  void held_deposits(double dt, double t_start, std::vector<DepositionEvent> &events);
+  void deposit(int i, double time, double what, const double *dx,
+               std::vector<DepositionEvent> &events);
+};
+
+}    // namespace epd
+
+#endif
