@@ -31,6 +31,7 @@ target_include_directories(epd_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src-pl
 # the integrator's algorithm (epd_integrate.h), compiled into each program that uses it
 set(EPD_ALGORITHM_SOURCES
   src-plugin/core/epd_assembly.cpp
+  src-plugin/core/epd_contacts.cpp
   src-plugin/core/epd_step_control.cpp
   src-plugin/core/epd_advance.cpp
   src-plugin/core/epd_events.cpp)

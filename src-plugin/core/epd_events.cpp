@@ -24,6 +24,20 @@ void Integrator::deposit(int i, double time, double what, const double *dx,
   events.push_back(e);
 }
 
+tag_t Integrator::behind_electrode(Electrode &which) const
+{
+  tag_t behind = 0;
+  for (int i = 0; i < s.nlocal; i++) {
+    if (!(s.mask[i] & s.groupbit)) continue;
+    for (const Electrode &w : field->walls)
+      if (electrode_gap(w, s.x[i], 0.0) < 0.0 && (behind == 0 || s.tag[i] < behind)) {
+        behind = s.tag[i];
+        which = w;
+      }
+  }
+  return behind;
+}
+
 void Integrator::deposit_touching(double now, std::vector<DepositionEvent> &events)
 {
   for (int i = 0; i < s.nlocal; i++) {

@@ -8,9 +8,9 @@
      choose_step()     the adaptive step (a collective); the host applies it
      advance()         the two-pass step: new v and x, the step's deposition events
      remember_step()   the step history of the stiffness estimate
-   The files: epd_assembly.cpp (pairs, resistances, contacts), epd_step_control.cpp (step
-   limits), epd_advance.cpp (the two-pass step, the solve, Brownian forces), epd_events.cpp
-   (deposition events, lone sub-steps). */
+   The files: epd_assembly.cpp (pairs, resistances), epd_contacts.cpp (contact constraints,
+   captures), epd_step_control.cpp (step limits), epd_advance.cpp (the two-pass step, the solve,
+   Brownian forces), epd_events.cpp (deposition events, lone sub-steps). */
 
 #ifndef EPD_INTEGRATE_H
 #define EPD_INTEGRATE_H
@@ -59,6 +59,9 @@ class Integrator {
 
   // The linear system at the start of a step (states, near pairs, resistances, contacts).
   void assemble_start();
+  // The integrated atom of lowest ID whose centre lies behind an electrode (0: none; which: that
+  // electrode): it cannot be placed back unambiguously. Local atoms only.
+  tag_t behind_electrode(Electrode &which) const;
   // Atoms within hmin of an electrode at the run's start deposit at `now`.
   void deposit_touching(double now, std::vector<DepositionEvent> &events);
   // The adaptive step (collective, clamped to [dtmin, dtmax]); sets limit_tag and limit_kind.
@@ -137,7 +140,7 @@ class Integrator {
 
   bool resistance_varies() const;
   void grow_scratch();
-  // assembly (epd_assembly.cpp)
+  // assembly (epd_assembly.cpp; contacts in epd_contacts.cpp)
   void set_states();
   void find_near_pairs();
   void find_held();

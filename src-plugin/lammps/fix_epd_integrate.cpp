@@ -292,23 +292,14 @@ void FixEPDIntegrate::setup(int /*vflag*/)
   core.settings.max_move = max_move;
 
   // An atom whose centre lies behind an electrode cannot be placed back unambiguously.
-  double **x = atom->x;
-  tagint behind = 0;
-  double face[2] = {0.0, 0.0}, which[2];
-  for (int i = 0; i < atom->nlocal; i++) {
-    if (!(atom->mask[i] & groupbit)) continue;
-    for (const FixEPDField::Wall &w : field->wall_list())
-      if (w.side * (x[i][w.dim] - w.coord) < 0.0 && (behind == 0 || atom->tag[i] < behind)) {
-        behind = atom->tag[i];
-        face[0] = w.dim;
-        face[1] = w.side;
-      }
-  }
+  bind();
+  epd::Electrode wall = epd::make_electrode(0, 1, 0.0);
+  const tagint behind = core.behind_electrode(wall);
+  double face[2] = {(double) wall.dim, (double) wall.side}, which[2];
   tagint tag;
   if (EPD::lowest_flagged_atom(lmp, behind, face, tag, which))
     error->all(FLERR, "{}: atom {} starts inside the electrode {}{} (centre behind the wall)",
                STYLE, tag, "xyz"[(int) which[0]], which[1] > 0 ? "lo" : "hi");
-  bind();
   core.assemble_start();
 
   // Atoms starting within hmin of an electrode are deposited at once.

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 
 namespace {
@@ -152,6 +153,26 @@ void test_freeze_event_times()
   }
 }
 
+// A non-finite explicit force stops the run at once, naming the atom, the term and the step.
+void test_non_finite_force()
+{
+  epd_test::SerialScene s;
+  prepare(s, true, true);
+  const double R = 1e-6;
+  s.add_atom({5 * R, 0, 0}, {0, 0, 0}, R, sphere_mass(R), {0, 0, 0});
+  s.add_atom({5 * R, 9 * R, 0}, {0, 0, 0}, R, sphere_mass(R), {std::nan(""), 0, 0});
+  s.setup(1e-3);
+  std::string message;
+  try {
+    s.run_step();
+  } catch (const std::runtime_error &e) {
+    message = e.what();
+  }
+  check_true("non-finite force: stops naming atom 2, the term and the step (" + message + ")",
+             message.find("atom 2 has a non-finite force (pair styles and fixes) at step 1") !=
+                 std::string::npos);
+}
+
 // The step history round-trips through its row, and so does a deposition event.
 void test_pack_unpack()
 {
@@ -184,6 +205,7 @@ void test_pack_unpack()
 int main()
 {
   test_pack_unpack();
+  test_non_finite_force();
   test_freeze_event_times();
   test_held_doublet();
   test_lone_to_electrode();
