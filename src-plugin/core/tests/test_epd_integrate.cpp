@@ -94,10 +94,12 @@ void test_held_doublet()
     prepare(s, false, true);
     adaptive(s, 0.01);
     s.laws.vdw_on = s.laws.lubrication_on = true;
-    s.laws.lubrication = {mu, 1.0, hmin};
+    s.laws.lubrication.viscosity = mu;
+    s.laws.lubrication.gap_floor = hmin;
     epd::TypePairLaws &law = s.laws.at(1, 1);
     law.lubricated = law.attracts = true;
-    law.vdw = {5e-20, 1.0, hmin};
+    law.vdw.hamaker = 5e-20;
+    law.vdw.gap_floor = hmin;
     const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
     const double e = with_field ? 1.0 : 0.0;
     s.add_atom({0, r1 + r2 + hmin, 0}, {0, 0, 0}, r1, sphere_mass(r1), {-e * g1 * vinf, 0, 0});
@@ -153,6 +155,28 @@ void test_freeze_event_times()
   }
 }
 
+// Deposit contact: a sphere driven onto the electrode at constant velocity (no lubrication)
+// deposits when it reaches hmin, at the closed-form time to within the last step, and is then
+// held there by its contact, the field pressing it on.
+void test_contact_deposit_on_electrode()
+{
+  const double R = 3e-6, v = 1e-6, h0 = 2e-6;
+  epd_test::SerialScene s;
+  prepare(s, true, false);
+  adaptive(s, 0.01);
+  s.core.settings.inertia = false;
+  const double gamma = epd::stokes_resistance(mu, R);
+  s.add_atom({R + h0, 0, 0}, {0, 0, 0}, R, sphere_mass(R), {-gamma * v, 0, 0});
+  s.setup(0.0);
+  run_to_deposit(s, 100000);
+  const double t_ref = (h0 - hmin) / v;
+  check_close("contact deposit: time vs closed form", s.deposit_time(0), t_ref, 1e-3, false);
+  check_true("contact deposit: touched the electrode xlo", s.touched(0) == -1.0);
+  for (int k = 0; k < 20; k++) s.run_step();
+  check_close("contact deposit: held at gap hmin", s.x(0)[0] - R, hmin, 1e-6, false);
+  check_close("contact deposit: at rest", s.v(0)[0], 0.0, 1e-12 * v, true);
+}
+
 // A non-finite explicit force stops the run at once, naming the atom, the term and the step.
 void test_non_finite_force()
 {
@@ -206,6 +230,7 @@ int main()
 {
   test_pack_unpack();
   test_non_finite_force();
+  test_contact_deposit_on_electrode();
   test_freeze_event_times();
   test_held_doublet();
   test_lone_to_electrode();
