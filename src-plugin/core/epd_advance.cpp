@@ -25,9 +25,9 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
                          std::vector<DepositionEvent> &events)
 {
   step_number = step;
-  double **x = s.x;
-  double **v = s.v;
-  const int nlocal = s.nlocal;
+  double **x = scene.x;
+  double **v = scene.v;
+  const int nlocal = scene.nlocal;
 
   // Pass 1 with the resistances at the start of the step; pass 2 with those at its midpoint,
   // which makes the position-dependent lubrication second order in the step.
@@ -40,7 +40,7 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
       for (int d = 0; d < 3; d++) half[i][d] = scale * (is_free(status[i]) ? disp[i][d] : v[i][d]);
     }
     host->forward(half.flat(), 3);
-    const int nall = nlocal + s.nghost;
+    const int nall = nlocal + scene.nghost;
     for (int i = 0; i < nall; i++)
       for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
     assemble(xmid.rows(), true);
@@ -72,21 +72,21 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
     if (!is_free(status[i])) continue;
     for (int d = 0; d < 3; d++) x[i][d] += disp[i][d];
 
-    if (s.omega && s.torque && !(settings.freeze && rec.deposit_time[i] >= 0.0)) {
-      const double moment = 0.4 * s.rmass[i] * s.radius[i] * s.radius[i];
-      for (int d = 0; d < 3; d++) s.omega[i][d] += dt * s.torque[i][d] / moment;
-    } else if (s.omega) {
-      for (int d = 0; d < 3; d++) s.omega[i][d] = 0.0;
+    if (scene.omega && scene.torque && !(settings.freeze && rec.deposit_time[i] >= 0.0)) {
+      const double moment = 0.4 * scene.rmass[i] * scene.radius[i] * scene.radius[i];
+      for (int d = 0; d < 3; d++) scene.omega[i][d] += dt * scene.torque[i][d] / moment;
+    } else if (scene.omega) {
+      for (int d = 0; d < 3; d++) scene.omega[i][d] = 0.0;
     }
   }
 }
 
 void Integrator::remember_step()
 {
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     StepHistory h = StepHistory::unpack(rec.history[i]);
     for (int d = 0; d < 3; d++) {
-      h.x[d] = s.x[i][d];
+      h.x[d] = scene.x[i][d];
       h.f[d] = fstiff[i][d];
     }
     h.set = true;
@@ -100,7 +100,7 @@ void Integrator::clamp_moves()
 {
   double nclamped = 0.0;
   const double max_move = settings.max_move;
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i])) continue;
     const double move =
         sqrt(disp[i][0] * disp[i][0] + disp[i][1] * disp[i][1] + disp[i][2] * disp[i][2]);
@@ -126,22 +126,22 @@ void Integrator::check_finite_step(double dt)
   }
   tag_t bad_tag = 0;    // the first atom (lowest ID) of this rank with a non-finite number
   std::string message;
-  for (int i = 0; i < s.nlocal; i++) {
-    if (!is_free(status[i]) || (bad_tag != 0 && s.tag[i] >= bad_tag)) continue;
+  for (int i = 0; i < scene.nlocal; i++) {
+    if (!is_free(status[i]) || (bad_tag != 0 && scene.tag[i] >= bad_tag)) continue;
     const double *a = &resistance[6 * (size_t) i];
-    const char *term = !all_finite(s.f[i], 3)    ? "force (pair styles and fixes)"
-                       : !all_finite(a, 6)       ? "resistance"
-                       : !all_finite(s.v[i], 3)  ? "velocity"
-                       : !all_finite(disp[i], 3) ? "displacement"
-                                                 : nullptr;
+    const char *term = !all_finite(scene.f[i], 3)   ? "force (pair styles and fixes)"
+                       : !all_finite(a, 6)          ? "resistance"
+                       : !all_finite(scene.v[i], 3) ? "velocity"
+                       : !all_finite(disp[i], 3)    ? "displacement"
+                                                    : nullptr;
     if (!term) continue;
-    const double *bad = term[0] == 'f'   ? s.f[i]
+    const double *bad = term[0] == 'f'   ? scene.f[i]
                         : term[0] == 'r' ? a
-                        : term[0] == 'v' ? s.v[i]
+                        : term[0] == 'v' ? scene.v[i]
                                          : disp[i];
-    bad_tag = s.tag[i];
-    message = style + "atom " + std::to_string(s.tag[i]) + " has a non-finite " + term + at_step +
-              " (" + text_of(bad[0]) + " " + text_of(bad[1]) + " " + text_of(bad[2]) +
+    bad_tag = scene.tag[i];
+    message = style + "atom " + std::to_string(scene.tag[i]) + " has a non-finite " + term +
+              at_step + " (" + text_of(bad[0]) + " " + text_of(bad[1]) + " " + text_of(bad[2]) +
               "; time step " + text_of(dt) + " s)";
   }
   host->stop_at_lowest(bad_tag, message);
@@ -150,7 +150,7 @@ void Integrator::check_finite_step(double dt)
 // New velocities (vnew) and displacements (disp) of the free atoms for the assembled system.
 void Integrator::advance_free(double dt, bool corrector)
 {
-  const int nlocal = s.nlocal;
+  const int nlocal = scene.nlocal;
   // The corrector pass starts its solve from the predictor's velocities.
   if (corrector)
     for (int i = 0; i < nlocal; i++)
@@ -158,13 +158,13 @@ void Integrator::advance_free(double dt, bool corrector)
   for (int i = 0; i < nlocal; i++) {
     if (free_flag[i]) steps[i].set_step(dt);
     for (int d = 0; d < 3; d++) {
-      vnew[i][d] = s.v[i][d];    // atoms not integrated here keep theirs and do not move
+      vnew[i][d] = scene.v[i][d];    // atoms not integrated here keep theirs and do not move
       disp[i][d] = 0.0;
     }
   }
   solver.tol = settings.cg_tol;
-  solver.advance(*host, nlocal, nlocal + s.nghost, dt, steps, free_flag.data(), s.v, fext.rows(),
-                 couplings, contacts, vnew.rows(), disp.rows(), constrained,
+  solver.advance(*host, nlocal, nlocal + scene.nghost, dt, steps, free_flag.data(), scene.v,
+                 fext.rows(), couplings, contacts, vnew.rows(), disp.rows(), constrained,
                  corrector ? vpred.rows() : nullptr);
   last_cg_iterations = solver.iterations;
   last_cg_residual = solver.residual;
@@ -177,12 +177,12 @@ void Integrator::advance_free(double dt, bool corrector)
 void Integrator::brownian_forces(double dt)
 {
   const double kT = settings.kT;
-  double **x = s.x;
-  const double *radius = s.radius;
-  const tag_t *tag = s.tag;
+  double **x = scene.x;
+  const double *radius = scene.radius;
+  const tag_t *tag = scene.tag;
   const std::uint64_t step = step_number, seed = settings.seed;
   const double mu = field->params.viscosity;
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     for (int d = 0; d < 3; d++) fbrown[i][d] = 0.0;
     if (!free_flag[i]) continue;
     double self[3], normals[6];
@@ -198,7 +198,7 @@ void Integrator::brownian_forces(double dt)
   for (const Coupling &c : lubricated) {
     if (!free_flag[c.i]) continue;
     const double del[3] = {x[c.i][0] - x[c.j][0], x[c.i][1] - x[c.j][1], x[c.i][2] - x[c.j][2]};
-    const std::uint64_t image = pair_image_key(del, s.period, tag[c.i] < tag[c.j]);
+    const std::uint64_t image = pair_image_key(del, scene.period, tag[c.i] < tag[c.j]);
     const double f =
         brownian_force_scale(kT, c.beta, dt) *
         pair_normal(seed, (std::uint64_t) tag[c.i], (std::uint64_t) tag[c.j], step, image);
@@ -209,7 +209,7 @@ void Integrator::brownian_forces(double dt)
 
 void Integrator::add_brownian_forces()
 {
-  for (int i = 0; i < s.nlocal; i++)
+  for (int i = 0; i < scene.nlocal; i++)
     for (int d = 0; d < 3; d++) fext[i][d] += fbrown[i][d];
 }
 
@@ -220,9 +220,9 @@ void Integrator::add_brownian_forces()
 // Stokes mobility (the Stokes-weighted centre stays put), in a few Jacobi sweeps for clusters.
 void Integrator::project_held_gaps(double dt)
 {
-  const int nlocal = s.nlocal, nall = nlocal + s.nghost;
-  double **x = s.x;
-  const double *radius = s.radius;
+  const int nlocal = scene.nlocal, nall = nlocal + scene.nghost;
+  double **x = scene.x;
+  const double *radius = scene.radius;
   std::vector<double> &shift = held_shift;
   for (int sweep = 0; sweep < 3; sweep++) {
     host->forward(disp.flat(), 3);
@@ -255,7 +255,7 @@ void Integrator::project_held_gaps(double dt)
       if (!free_flag[i]) continue;
       for (int d = 0; d < 3; d++) {
         disp[i][d] += shift[3 * i + d];
-        s.v[i][d] += shift[3 * i + d] / dt;
+        scene.v[i][d] += shift[3 * i + d] / dt;
       }
     }
   }

@@ -16,11 +16,11 @@ void Vec3Array::resize(int n)
   for (int i = 0; i < n; i++) rows_[i] = &data_[3 * (size_t) i];
 }
 
-void Integrator::bind(const SceneView &scene, const AtomRecords &records,
+void Integrator::bind(const SceneView &view, const AtomRecords &records,
                       const ElectrodeField &electrodes, const Interactions &interactions,
                       Host &comm)
 {
-  s = scene;
+  scene = view;
   rec = records;
   field = &electrodes;
   laws = &interactions;
@@ -35,9 +35,9 @@ bool Integrator::resistance_varies() const
 
 void Integrator::grow_scratch()
 {
-  const int nall = s.nlocal + s.nghost;
+  const int nall = scene.nlocal + scene.nghost;
   if (status.size() < (size_t) nall) status.resize(nall);
-  resistance.resize(6 * (size_t) s.nlocal);
+  resistance.resize(6 * (size_t) scene.nlocal);
   for (Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &vpred, &disp,
                          &half, &xmid, &fbrown})
     vec->resize(nall);
@@ -59,8 +59,8 @@ double Integrator::memory_usage() const
 double Integrator::surface_fpair(int i, int j, double gap, double r, bool with_vdw,
                                  bool with_dl) const
 {
-  const TypePairLaws &law = laws->at(s.type[i], s.type[j]);
-  const double ri = s.radius[i], rj = s.radius[j];
+  const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
+  const double ri = scene.radius[i], rj = scene.radius[j];
   double fpair = 0.0;
   if (with_vdw && laws->vdw_on && law.attracts && law.vdw.acts(ri, rj, gap))
     fpair += law.vdw.force_over_r(ri, rj, gap, r);
@@ -71,8 +71,8 @@ double Integrator::surface_fpair(int i, int j, double gap, double r, bool with_v
 
 void Integrator::set_states()
 {
-  for (int i = 0; i < s.nlocal; i++) {
-    unsigned char state = (s.mask[i] & s.groupbit) ? 0 : STATE_PRESCRIBED;
+  for (int i = 0; i < scene.nlocal; i++) {
+    unsigned char state = (scene.mask[i] & scene.groupbit) ? 0 : STATE_PRESCRIBED;
     if (state == 0 && rec.deposit_time[i] >= 0.0 && settings.freeze) state = STATE_FROZEN;
     if (rec.deposit_time[i] >= 0.0) state |= STATE_DEPOSITED;
     status[i] = state;
@@ -85,12 +85,12 @@ void Integrator::set_states()
 void Integrator::find_near_pairs()
 {
   near.clear();
-  near_first.assign(s.nlocal, 0);
-  near_count.assign(s.nlocal, 0);
-  const NeighborView &list = s.neighbors;
+  near_first.assign(scene.nlocal, 0);
+  near_count.assign(scene.nlocal, 0);
+  const NeighborView &list = scene.neighbors;
   if (!list.ilist) return;
-  double **x = s.x;
-  const double *radius = s.radius;
+  double **x = scene.x;
+  const double *radius = scene.radius;
   for (int ii = 0; ii < list.inum; ii++) {
     const int i = list.ilist[ii];
     if (!is_free(status[i])) continue;
@@ -101,9 +101,9 @@ void Integrator::find_near_pairs()
       const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
       if (g.r == 0.0) continue;
       const double gap = g.gap;
-      const double reach = gap - s.skin;
+      const double reach = gap - scene.skin;
       const double ri = radius[i], rj = radius[j];
-      const TypePairLaws &law = laws->at(s.type[i], s.type[j]);
+      const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
       bool within = reach <= settings.range_factor * std::max(ri, rj);
       if (laws->lubrication_on && law.lubricated)
         within = within || laws->lubrication.acts(ri, rj, reach);
@@ -121,9 +121,9 @@ void Integrator::find_near_pairs()
 // electrode is integrated alone with sub-steps (epd_lone_approach.h), not by the global step.
 void Integrator::find_lone()
 {
-  lone.assign(s.nlocal, 0);
+  lone.assign(scene.nlocal, 0);
   if (!settings.substep || !settings.adapt || !settings.freeze) return;
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i]) || held[i]) continue;
     bool alone = true;
     for (int k = near_first[i]; k < near_first[i] + near_count[i] && alone; k++)
@@ -136,18 +136,18 @@ void Integrator::find_lone()
 // deposit contact): their stiff internal forces are balanced by the constraints.
 void Integrator::find_held()
 {
-  held.assign(s.nlocal, 0);
-  on_deposit.assign(s.nlocal, 0);
+  held.assign(scene.nlocal, 0);
+  on_deposit.assign(scene.nlocal, 0);
   for (const NearPair &p : near) {
     if (!p.touching) continue;
     held[p.i] = 1;
     if (is_deposited(status[p.j])) on_deposit[p.i] = 1;
   }
   if (settings.freeze || settings.temperature > 0.0) return;    // walls do not adhere
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const Electrode &w : field->walls)
-      if (electrode_gap(w, s.x[i], s.radius[i]) <= 1.5 * settings.deposit_gap)
+      if (electrode_gap(w, scene.x[i], scene.radius[i]) <= 1.5 * settings.deposit_gap)
         held[i] = on_deposit[i] = 1;
   }
 }
@@ -159,7 +159,7 @@ void Integrator::assemble_start()
   find_near_pairs();
   find_held();
   find_lone();
-  assemble(s.x, false);
+  assemble(scene.x, false);
 }
 
 /* ----------------------------------------------------------------------------------------------
@@ -171,7 +171,7 @@ void Integrator::assemble_start()
 
 void Integrator::assemble(double **x, bool midpoint)
 {
-  const int nlocal = s.nlocal;
+  const int nlocal = scene.nlocal;
   free_flag.assign(nlocal, 0);
   add_self_resistances(x);
   if (midpoint && (laws->vdw_on || laws->dlayer_on)) add_midpoint_surface_forces(x);
@@ -184,13 +184,14 @@ void Integrator::assemble(double **x, bool midpoint)
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) {
       const double scale = is_frozen(status[i]) ? 0.0 : 1.0;
-      for (int d = 0; d < 3; d++) vterm[i][d] = scale * s.v[i][d];
+      for (int d = 0; d < 3; d++) vterm[i][d] = scale * scene.v[i][d];
       continue;
     }
     const double *a = &resistance[6 * (size_t) i];
     const double a3[3][3] = {{a[0], a[3], a[4]}, {a[3], a[1], a[5]}, {a[4], a[5], a[2]}};
     const double mass =
-        settings.inertia ? s.rmass[i] + added_mass(s.radius[i], field->params.fluid_density) : 0.0;
+        settings.inertia ? scene.rmass[i] + added_mass(scene.radius[i], field->params.fluid_density)
+                         : 0.0;
     steps[i] = ExponentialStep(a3, mass);
     steps[i].terminal(fheld[i], vterm[i]);
   }
@@ -199,21 +200,21 @@ void Integrator::assemble(double **x, bool midpoint)
 // Stokes drag and electrode lubrication of each free atom; its explicit force.
 void Integrator::add_self_resistances(double **x)
 {
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     double *a = &resistance[6 * (size_t) i];
     for (int k = 0; k < 6; k++) a[k] = 0.0;
     for (int d = 0; d < 3; d++) fext[i][d] = 0.0;
     if (!is_free(status[i])) continue;
     free_flag[i] = lone[i] ? 0 : 1;
-    const double gamma = stokes_resistance(field->params.viscosity, s.radius[i]);
+    const double gamma = stokes_resistance(field->params.viscosity, scene.radius[i]);
     for (int d = 0; d < 3; d++) {
       a[d] = gamma;
-      fext[i][d] = s.f[i][d];
+      fext[i][d] = scene.f[i][d];
     }
     for (const Electrode &w : field->walls) {
-      const double gap = electrode_gap(w, x[i], s.radius[i]);
-      if (field->wall_lubrication_on && field->wall.acts(s.radius[i], gap))
-        a[w.dim] += field->wall.resistance(s.radius[i], gap);
+      const double gap = electrode_gap(w, x[i], scene.radius[i]);
+      if (field->wall_lubrication_on && field->wall.acts(scene.radius[i], gap))
+        a[w.dim] += field->wall.resistance(scene.radius[i], gap);
     }
   }
 }
@@ -223,13 +224,13 @@ void Integrator::add_self_resistances(double **x)
 // the force array holds them at the start, replaced here by their midpoint values.
 void Integrator::add_midpoint_surface_forces(double **x)
 {
-  double **x0 = s.x;
+  double **x0 = scene.x;
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
     for (int k = 0; k < 2; k++) {
       double **pos = (k == 0) ? x : x0;
       const double sign = (k == 0) ? 1.0 : -1.0;
-      const PairGeometry g = pair_geometry(pos[i], pos[j], s.radius[i], s.radius[j]);
+      const PairGeometry g = pair_geometry(pos[i], pos[j], scene.radius[i], scene.radius[j]);
       if (g.r == 0.0) continue;
       const double fpair = surface_fpair(i, j, g.gap, g.r, true, true);
       for (int d = 0; d < 3; d++) fext[i][d] += sign * fpair * g.del[d];
@@ -241,7 +242,7 @@ void Integrator::add_midpoint_surface_forces(double **x)
 // velocity; the adhesion of touching pairs cancelled in fheld, van der Waals left out of fstiff.
 void Integrator::add_pair_resistances(double **x, bool midpoint)
 {
-  const double *radius = s.radius;
+  const double *radius = scene.radius;
   couplings.clear();
   // The pairs of the Brownian forces, at the step's start (with Brownian motion only).
   const bool keep_lubricated = !midpoint && settings.temperature > 0.0;
@@ -263,7 +264,7 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
       fstiff[i][d] -= fvdw * del[d];
     }
     if (p.touching) continue;
-    if (!laws->lubrication_on || !laws->at(s.type[i], s.type[j]).lubricated) continue;
+    if (!laws->lubrication_on || !laws->at(scene.type[i], scene.type[j]).lubricated) continue;
     if (!lub.acts(radius[i], radius[j], gap)) continue;
     const double beta = lub.resistance(radius[i], radius[j], gap);
     if (keep_lubricated) lubricated.push_back({i, j, beta, {n[0], n[1], n[2]}});
@@ -278,7 +279,7 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
       couplings.push_back({i, j, beta, {n[0], n[1], n[2]}});
     } else {
       // A neighbour of known velocity (deposited, or outside the group) drags along.
-      const double *vj = s.v[j];
+      const double *vj = scene.v[j];
       const double vn = n[0] * vj[0] + n[1] * vj[1] + n[2] * vj[2];
       for (int d = 0; d < 3; d++) {
         fext[i][d] += beta * vn * n[d];

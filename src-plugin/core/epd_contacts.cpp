@@ -28,7 +28,7 @@ bool Integrator::contact_holds(int i, int j, double gap) const
 {
   if (!contact_partner(i, j)) return false;
   if (!(settings.temperature > 0.0)) return true;
-  const double r = s.radius[i] + s.radius[j] + gap;
+  const double r = scene.radius[i] + scene.radius[j] + gap;
   return surface_fpair(i, j, gap, r, true, true) < 0.0;    // a net attraction
 }
 
@@ -45,8 +45,8 @@ bool Integrator::contact_holds(int i, int j, double gap) const
 void Integrator::add_contacts(double **x)
 {
   contacts.clear();
-  double **x0 = s.x;
-  const double *radius = s.radius;
+  double **x0 = scene.x;
+  const double *radius = scene.radius;
   const double hmin = settings.deposit_gap;
   // With deposit freeze, a free atom deposits where it meets a deposited atom or an electrode;
   // an atom held in a cluster meets them as contacts (if_held), so that the cluster stops there.
@@ -58,7 +58,7 @@ void Integrator::add_contacts(double **x)
     const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
     if (!contact_partner(i, j) && !deposit) continue;
     const bool pair = is_free(status[j]);
-    if (pair && s.tag[i] >= s.tag[j]) continue;
+    if (pair && scene.tag[i] >= scene.tag[j]) continue;
     // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
     // predicted for the end of the step (2 r - r0).
     double del0[3], del[3], end[3];
@@ -83,7 +83,8 @@ void Integrator::add_contacts(double **x)
                                     radius[i], radius[j]);
     const double hold = radius[i] + radius[j] + std::min(gap0, hmin);
     c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
-    if (!pair) c.partner_vn = c.n[0] * s.v[j][0] + c.n[1] * s.v[j][1] + c.n[2] * s.v[j][2];
+    if (!pair)
+      c.partner_vn = c.n[0] * scene.v[j][0] + c.n[1] * scene.v[j][1] + c.n[2] * scene.v[j][2];
     c.touching = p.touching;
     c.if_held = deposit;
     const double gap = surface_gap(r, radius[i], radius[j]);
@@ -92,7 +93,7 @@ void Integrator::add_contacts(double **x)
     c.restitution = (brownian && !(c.adhesion > 0.0) && !c.if_held) ? 1.0 : 0.0;
     contacts.push_back(c);
   }
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const Electrode &w : field->walls) {
       // An electrode is a candidate of every atom that a step can bring to it: no displacement
@@ -121,9 +122,9 @@ bool Integrator::capturing(int i, int j, double gap, double closing) const
   if (!settings.catch_captures || !(closing > 0.0) || !laws->vdw_on ||
       gap <= settings.deposit_gap || !contact_partner(i, j))
     return false;
-  const TypePairLaws &law = laws->at(s.type[i], s.type[j]);
+  const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
   if (!law.attracts) return false;
-  const double ri = s.radius[i], rj = s.radius[j];
+  const double ri = scene.radius[i], rj = scene.radius[j];
   if (!law.vdw.acts(ri, rj, gap)) return false;
   const double mu = field->params.viscosity;
   const double gi = stokes_resistance(mu, ri), gj = stokes_resistance(mu, rj);

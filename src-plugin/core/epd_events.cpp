@@ -17,9 +17,9 @@ void Integrator::deposit(int i, double time, double what, const double *dx,
   rec.touched[i] = what;
   DepositionEvent e;
   e.time = time;
-  e.id = s.tag[i];
-  e.radius = s.radius[i];
-  for (int d = 0; d < 3; d++) e.x[d] = s.x[i][d] + (dx ? dx[d] : 0.0);
+  e.id = scene.tag[i];
+  e.radius = scene.radius[i];
+  for (int d = 0; d < 3; d++) e.x[d] = scene.x[i][d] + (dx ? dx[d] : 0.0);
   e.touched = (tag_t) what;
   events.push_back(e);
 }
@@ -27,11 +27,11 @@ void Integrator::deposit(int i, double time, double what, const double *dx,
 tag_t Integrator::behind_electrode(Electrode &which) const
 {
   tag_t behind = 0;
-  for (int i = 0; i < s.nlocal; i++) {
-    if (!(s.mask[i] & s.groupbit)) continue;
+  for (int i = 0; i < scene.nlocal; i++) {
+    if (!(scene.mask[i] & scene.groupbit)) continue;
     for (const Electrode &w : field->walls)
-      if (electrode_gap(w, s.x[i], 0.0) < 0.0 && (behind == 0 || s.tag[i] < behind)) {
-        behind = s.tag[i];
+      if (electrode_gap(w, scene.x[i], 0.0) < 0.0 && (behind == 0 || scene.tag[i] < behind)) {
+        behind = scene.tag[i];
         which = w;
       }
   }
@@ -40,13 +40,13 @@ tag_t Integrator::behind_electrode(Electrode &which) const
 
 void Integrator::deposit_touching(double now, std::vector<DepositionEvent> &events)
 {
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i]) || rec.deposit_time[i] >= 0.0) continue;
     for (const Electrode &w : field->walls) {
-      const double gap = electrode_gap(w, s.x[i], s.radius[i]);
+      const double gap = electrode_gap(w, scene.x[i], scene.radius[i]);
       if (gap > settings.deposit_gap || rec.deposit_time[i] >= 0.0) continue;
       if (settings.freeze)
-        for (int d = 0; d < 3; d++) s.v[i][d] = 0.0;
+        for (int d = 0; d < 3; d++) scene.v[i][d] = 0.0;
       deposit(i, now, electrode_touched(w), nullptr, events);
     }
   }
@@ -57,13 +57,13 @@ void Integrator::deposit_touching(double now, std::vector<DepositionEvent> &even
 // hmin from above, so touching (gap <= 1.5 hmin) counts.
 void Integrator::locate_events(double dt, double t_start, std::vector<DepositionEvent> &events)
 {
-  double **x = s.x;
-  const double *radius = s.radius;
+  double **x = scene.x;
+  const double *radius = scene.radius;
   const double hmin = settings.deposit_gap;
   const bool brownian = settings.temperature > 0.0, freeze = settings.freeze;
   const double reach = freeze ? hmin : 1.5 * hmin;
   const double mu = field->params.viscosity;
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i]) || lone[i]) continue;    // lone atoms: events found in sub-steps
     double *dxi = disp[i];
     double first = 2.0, what = 0.0;
@@ -91,7 +91,7 @@ void Integrator::locate_events(double dt, double t_start, std::vector<Deposition
         const double reach_lub = field->wall.cutoff_factor * radius[i];
         auto y = [&](double h) { return gap_lamperti(h, gamma, c, reach_lub, settings.kT); };
         const double p = bridge_crossing(y(g0), y(g1), y(hmin), dt);
-        if (p > 1e-300 && counter_uniform(settings.seed, (std::uint64_t) s.tag[i], step_number,
+        if (p > 1e-300 && counter_uniform(settings.seed, (std::uint64_t) scene.tag[i], step_number,
                                           16 + w.face) < p) {
           first = 0.5;    // the excursion's time is not known better than within the step
           what = face;
@@ -110,14 +110,14 @@ void Integrator::locate_events(double dt, double t_start, std::vector<Deposition
           r1 += del1 * del1;
         }
         locate(surface_gap(sqrt(r0), radius[i], radius[j]),
-               surface_gap(sqrt(r1), radius[i], radius[j]), (double) s.tag[j]);
+               surface_gap(sqrt(r1), radius[i], radius[j]), (double) scene.tag[j]);
       }
     }
     if (first <= 1.0) {
       if (freeze) {
         for (int d = 0; d < 3; d++) {    // frozen at the located position
           dxi[d] *= first;
-          s.v[i][d] = 0.0;
+          scene.v[i][d] = 0.0;
         }
       }
       deposit(i, t_start + first * dt, what, dxi, events);
@@ -130,7 +130,7 @@ void Integrator::locate_events(double dt, double t_start, std::vector<Deposition
 // start if they touched already); the first such contact of an atom names what it touched.
 void Integrator::held_deposits(double dt, double t_start, std::vector<DepositionEvent> &events)
 {
-  double **x = s.x;
+  double **x = scene.x;
   for (const Contact &c : contacts) {
     const int i = c.i;
     if (!c.if_held || !c.active || rec.deposit_time[i] >= 0.0) continue;
@@ -144,13 +144,13 @@ void Integrator::held_deposits(double dt, double t_start, std::vector<Deposition
           wall = w;
           break;
         }
-      gap0 = electrode_gap(wall, x[i], s.radius[i]);
+      gap0 = electrode_gap(wall, x[i], scene.radius[i]);
       what = electrode_touched(wall);
     } else {
-      gap0 = pair_geometry(x[i], x[c.j], s.radius[i], s.radius[c.j]).gap;
-      what = (double) s.tag[c.j];
+      gap0 = pair_geometry(x[i], x[c.j], scene.radius[i], scene.radius[c.j]).gap;
+      what = (double) scene.tag[c.j];
     }
-    for (int d = 0; d < 3; d++) s.v[i][d] = 0.0;
+    for (int d = 0; d < 3; d++) scene.v[i][d] = 0.0;
     deposit(i, t_start + (gap0 > 1.5 * settings.deposit_gap ? dt : 0.0), what, disp[i], events);
   }
 }
@@ -159,8 +159,8 @@ void Integrator::held_deposits(double dt, double t_start, std::vector<Deposition
 // where it reaches the electrode or the deposit, its deposition event.
 void Integrator::advance_lone(double dt, double t_start, std::vector<DepositionEvent> &events)
 {
-  double **x = s.x;
-  const double *radius = s.radius;
+  double **x = scene.x;
+  const double *radius = scene.radius;
   LoneSettings lone_settings;
   lone_settings.viscosity = field->params.viscosity;
   lone_settings.wall_lubrication = field->wall_lubrication_on;
@@ -174,16 +174,16 @@ void Integrator::advance_lone(double dt, double t_start, std::vector<DepositionE
   lone_settings.step = step_number;
   const LoneApproach approach;
   double count = 0.0;
-  for (int i = 0; i < s.nlocal; i++) {
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!lone[i]) continue;
     partners.clear();
     for (int k = near_first[i]; k < near_first[i] + near_count[i]; k++) {
       const int j = near[k].j;
-      const TypePairLaws &law = laws->at(s.type[i], s.type[j]);
+      const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
       FixedPartner p;
       for (int d = 0; d < 3; d++) p.x[d] = x[j][d];
       p.radius = radius[j];
-      p.tag = s.tag[j];
+      p.tag = scene.tag[j];
       p.lubricated = laws->lubrication_on && law.lubricated;
       p.attracts = laws->vdw_on && law.attracts;
       if (p.attracts) p.vdw = law.vdw;
@@ -194,9 +194,9 @@ void Integrator::advance_lone(double dt, double t_start, std::vector<DepositionE
     // The force array holds the attraction at the start of the step, re-evaluated here.
     double fvdw[3], fconst[3];
     LoneApproach::attraction(x[i], radius[i], partners, fvdw);
-    for (int d = 0; d < 3; d++) fconst[d] = s.f[i][d] - fvdw[d];
-    lone_settings.tag = (std::uint64_t) s.tag[i];
-    const LoneResult res = approach.integrate(x[i], s.v[i], radius[i], steps[i].mass, fconst,
+    for (int d = 0; d < 3; d++) fconst[d] = scene.f[i][d] - fvdw[d];
+    lone_settings.tag = (std::uint64_t) scene.tag[i];
+    const LoneResult res = approach.integrate(x[i], scene.v[i], radius[i], steps[i].mass, fconst,
                                               partners, field->walls, lone_settings, dt);
     count += (double) res.substeps;
     for (int d = 0; d < 3; d++) {

@@ -54,7 +54,7 @@ class Integrator {
   IntegrateSettings settings;
 
   // The views of the host's state, valid until the next call that rebinds them.
-  void bind(const SceneView &scene, const AtomRecords &records, const ElectrodeField &field,
+  void bind(const SceneView &view, const AtomRecords &records, const ElectrodeField &field,
             const Interactions &laws, Host &host);
 
   // The linear system at the start of a step (states, near pairs, resistances, contacts).
@@ -85,7 +85,7 @@ class Integrator {
   double memory_usage() const;
 
  private:
-  SceneView s;
+  SceneView scene;
   AtomRecords rec;
   const ElectrodeField *field = nullptr;
   const Interactions *laws = nullptr;

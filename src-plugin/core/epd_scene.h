@@ -12,6 +12,7 @@
 #include "epd_physics.h"
 #include "epd_step_solver.h"
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>

@@ -32,12 +32,12 @@ double Integrator::choose_step(bool at_run_start)
 // vterm, vbound (the velocities the bounds follow) and capture_closing.
 void Integrator::follow_captures()
 {
-  const int nlocal = s.nlocal;
-  double **x = s.x;
-  const double *radius = s.radius;
+  const int nlocal = scene.nlocal;
+  double **x = scene.x;
+  const double *radius = scene.radius;
   // With Brownian motion the velocities are mostly noise: the bounds follow the deterministic
   // (terminal) ones.
-  double **v = settings.temperature > 0.0 ? vterm.rows() : s.v;
+  double **v = settings.temperature > 0.0 ? vterm.rows() : scene.v;
   host->forward(vterm.flat(), 3);
   capture_closing.assign(near.size(), 0.0);
   for (int i = 0; i < nlocal; i++) fcapture[i][0] = fcapture[i][1] = fcapture[i][2] = 0.0;
@@ -99,9 +99,9 @@ void Integrator::follow_captures()
 
 double Integrator::step_limit(bool at_run_start)
 {
-  double **x = s.x;
-  const double *radius = s.radius;
-  const tag_t *tag = s.tag;
+  double **x = scene.x;
+  const double *radius = scene.radius;
+  const tag_t *tag = scene.tag;
   const double xfrac = settings.xfrac, hmin = settings.deposit_gap;
   const bool brownian = settings.temperature > 0.0;
   double limit = HUGE_VAL;
@@ -117,8 +117,8 @@ double Integrator::step_limit(bool at_run_start)
 
   follow_captures();
   double **v = vbound.rows();    // from here on the bounds follow vbound
-  const double skin = s.skin;
-  for (int i = 0; i < s.nlocal; i++) {
+  const double skin = scene.skin;
+  for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i])) continue;
     const double speed = std::max(
         sqrt(v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2]),
