@@ -80,12 +80,8 @@ epd::ResistanceModel EPD::parse_resistance_model(LAMMPS *lmp, const std::string 
                                                  const std::string &keyword, int narg, char **arg,
                                                  int index)
 {
-  if (index >= narg)
-    lmp->error->all(FLERR, "Illegal {} command: {} expects paper or accurate", command, keyword);
-  if (strcmp(arg[index], "paper") == 0) return epd::ResistanceModel::paper;
-  if (strcmp(arg[index], "accurate") == 0) return epd::ResistanceModel::accurate;
-  lmp->error->all(FLERR, "{} {} must be paper or accurate, got {}", style, keyword, arg[index]);
-  return epd::ResistanceModel::paper;
+  return epd_host::parse_resistance_model<LammpsHost>(lmp, command, style, keyword, narg, arg,
+                                                      index);
 }
 
 void EPD::require_si_and_spheres(LAMMPS *lmp, const std::string &style)

@@ -89,6 +89,10 @@ FixField::FixField(LAMMPS *lmp, int narg, char **arg) :
     } else if (strcmp(key, "wall_lubrication") == 0) {
       wall_lubrication_on = LiggghtsHost::logical(lmp, COMMAND, key, narg, arg, iarg + 1);
       iarg += 2;
+    } else if (strcmp(key, "wall_resistance") == 0) {
+      wall_lub.model = epd_host::parse_resistance_model<LiggghtsHost>(lmp, COMMAND, STYLE, key,
+                                                                      narg, arg, iarg + 1);
+      iarg += 2;
     } else {
       fail(lmp, FLERR, text("Unknown fix epd/field keyword: ", key));
     }

@@ -10,6 +10,7 @@
 #include "epd_checks.h"
 #include "epd_host_loops.h"
 #include "epd_physics.h"
+#include "epd_resistance.h"
 
 #include <algorithm>
 #include <charconv>
@@ -69,6 +70,22 @@ double parse_number(LMP *lmp, const std::string &command, const std::string &key
                text("Illegal ", command, " command: ", keyword, " expects a number, got '",
                     arg[index], "'"));
   return Host::numeric(lmp, arg[index]);
+}
+
+// The law after `keyword`: paper or accurate (epd_resistance.h); anything else is an error
+// naming `style` and the keyword.
+template <class Host, class LMP>
+epd::ResistanceModel parse_resistance_model(LMP *lmp, const std::string &command,
+                                            const std::string &style, const std::string &keyword,
+                                            int narg, char **arg, int index)
+{
+  if (index >= narg)
+    Host::fail(lmp, __FILE__, __LINE__,
+               text("Illegal ", command, " command: ", keyword, " expects paper or accurate"));
+  if (std::strcmp(arg[index], "paper") == 0) return epd::ResistanceModel::paper;
+  if (std::strcmp(arg[index], "accurate") == 0) return epd::ResistanceModel::accurate;
+  Host::fail(lmp, __FILE__, __LINE__,
+             text(style, " ", keyword, " must be paper or accurate, got ", arg[index]));
 }
 
 // A number after `keyword` that must be > 0 (or >= 0 with allow_zero); errors name `style`

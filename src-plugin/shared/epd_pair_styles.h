@@ -1,6 +1,7 @@
 /* The EPD pair styles on every host, as templates over the host's gap-pair base (epd_gap_pair.h
    instantiated with the host's Pair and Host API struct):
-     pair_style epd/lubricate mu [cutoff c] [hmin h]   normal squeeze lubrication (Eq 17, 18, 20)
+     pair_style epd/lubricate mu [cutoff c] [hmin h] [resistance paper|accurate]
+                                                 normal squeeze lubrication (Eq 17, 18, 20)
      pair_style epd/vdw [cutoff c] [hmin h], pair_coeff I J A_H   Hamaker attraction (Eq 16)
      pair_style epd/yukawa [cutoff c] [hmin h]   double-layer repulsion (Eqs 11-12) with zeta,
                                                  permittivity and kappa of fix epd/field
@@ -30,7 +31,19 @@ template <class Base> class LubricatePair : public Base {
       this->fail("Illegal pair_style epd/lubricate command: missing viscosity mu (Pa s)");
     viscosity = parse_positive<typename Base::HostApi>(this->lmp, "pair_style epd/lubricate",
                                                        this->style, "viscosity", narg, arg, 0);
-    this->parse_gap_keywords(narg, arg, 1);
+    model = epd::ResistanceModel::paper;
+    int iarg = 1;
+    while (iarg < narg) {
+      if (std::strcmp(arg[iarg], "resistance") == 0) {
+        model = parse_resistance_model<typename Base::HostApi>(
+            this->lmp, "pair_style epd/lubricate", this->style, "resistance", narg, arg, iarg + 1);
+        iarg += 2;
+        continue;
+      }
+      const int used = this->parse_gap_keyword(narg, arg, iarg);
+      if (used == 0) this->fail(text("Unknown pair_style epd/lubricate keyword: ", arg[iarg]));
+      iarg += used;
+    }
   }
 
   void coeff(int narg, char **arg) override { this->coeff_without_values(narg, arg); }
@@ -83,14 +96,26 @@ template <class Base> class LubricatePair : public Base {
   // For fix epd/integrate, which integrates the lubrication resistance implicitly.
   epd::PairLubrication lubrication() const
   {
-    return {viscosity, this->cutoff_factor, this->gap_floor};
+    return {viscosity, this->cutoff_factor, this->gap_floor, model};
   }
 
  protected:
   double viscosity = 0.0;
+  epd::ResistanceModel model = epd::ResistanceModel::paper;    // keyword resistance
   bool resistance_elsewhere = false;    // fix epd/integrate applies the force instead
-  void write_style_settings(FILE *fp) override { this->restart_write(fp, viscosity); }
-  void read_style_settings(FILE *fp) override { this->restart_read(fp, viscosity); }
+  // The law follows the viscosity as an int (0 paper, 1 accurate).
+  void write_style_settings(FILE *fp) override
+  {
+    this->restart_write(fp, viscosity);
+    this->restart_write(fp, model == epd::ResistanceModel::accurate ? 1 : 0);
+  }
+  void read_style_settings(FILE *fp) override
+  {
+    int law = 0;
+    this->restart_read(fp, viscosity);
+    this->restart_read(fp, law);
+    model = law == 1 ? epd::ResistanceModel::accurate : epd::ResistanceModel::paper;
+  }
 };
 
 template <class Base> class VdWPair : public Base {
