@@ -101,7 +101,9 @@ if(EPD_BUILD_LIGGGHTS)
     add_executable(liggghts-epd
       src-plugin/liggghts/liggghts_epd_main.cpp
       src-plugin/liggghts/epd_liggghts_common.cpp
-      src-plugin/liggghts/fix_epd_field_liggghts.cpp)
+      src-plugin/liggghts/fix_epd_field_liggghts.cpp
+      src-plugin/liggghts/fix_epd_integrate_liggghts.cpp
+      ${EPD_ALGORITHM_SOURCES})
     target_link_libraries(liggghts-epd PRIVATE epd_core ${LIGGGHTS_LIBRARY} ${epd_ompi_libs})
     target_include_directories(liggghts-epd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/liggghts
                                                     ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/shared)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lammps_runner import LMP, REPO, read_dump
+from lammps_runner import LMP, MPIEXEC, REPO, read_dump
 
 LIGGGHTS = REPO / "build" / "liggghts-epd"
 DECKS = REPO / "inputs" / "liggghts"
@@ -55,8 +55,9 @@ def run_deck(host: str, deck: str, workdir: Path, nprocs: int = 1, check: bool =
         if nprocs > 1:
             cmd = [OPENMPI_RUN, "--allow-run-as-root", "-np", str(nprocs), *cmd]
     else:
-        assert nprocs == 1
         cmd = [str(LMP), *args]
+        if nprocs > 1:
+            cmd = [str(MPIEXEC), "-n", str(nprocs), *cmd]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     # LIGGGHTS prints some messages in Latin-1 (its trade-mark sign)
     proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, errors="replace",

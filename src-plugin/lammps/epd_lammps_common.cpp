@@ -5,8 +5,12 @@
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "fix.h"
+#include "force.h"
 #include "modify.h"
 #include "neighbor.h"
+#include "output.h"
+#include "pair.h"
 #include "update.h"
 #include "utils.h"
 
@@ -61,6 +65,37 @@ std::vector<Fix *> LammpsHost::fixes_of_style(LAMMPS *lmp, const char *style)
   return lmp->modify->get_fix_by_style(std::string("^") + style);
 }
 
+Pair *LammpsHost::pair_of_style(LAMMPS *lmp, const char *style)
+{
+  return lmp->force->pair_match(std::string("^") + style, 0);
+}
+
+void LammpsHost::request_full_list(LAMMPS *lmp, Fix *fix)
+{
+  lmp->neighbor->add_request(fix, NeighConst::REQ_FULL);
+}
+
+void LammpsHost::forward_comm(LAMMPS *lmp, Fix *fix, int width)
+{
+  lmp->comm->forward_comm(fix, width);
+}
+
+void LammpsHost::reverse_comm(LAMMPS *lmp, Fix *fix, int width)
+{
+  lmp->comm->reverse_comm(fix, width);
+}
+
+// As fix dt/reset.
+void LammpsHost::change_dt(LAMMPS *lmp, double dt)
+{
+  lmp->update->update_time();
+  lmp->update->dt = dt;
+  lmp->update->dt_default = 0;
+  if (lmp->force->pair) lmp->force->pair->reset_dt();
+  for (auto &ifix : lmp->modify->get_fix_list()) ifix->reset_dt();
+  lmp->output->reset_dt();
+}
+
 double EPD::parse_number(LAMMPS *lmp, const std::string &style, const std::string &keyword,
                          int narg, char **arg, int index)
 {
@@ -98,19 +133,6 @@ std::string EPD::particle_error(const std::string &style, tagint tag, double rad
                                 epd::ParticleDefect defect)
 {
   return epd_host::particle_error(style, tag, radius, mass, defect);
-}
-
-bool EPD::lowest_flagged_atom(LAMMPS *lmp, tagint mine, const double data[2], tagint &tag,
-                              double all[2])
-{
-  double local = mine > 0 ? (double) mine : HUGE_VAL, first = HUGE_VAL;
-  MPI_Allreduce(&local, &first, 1, MPI_DOUBLE, MPI_MIN, lmp->world);
-  if (first == HUGE_VAL) return false;
-  // Its owner sends its data; the others add zeros.
-  const double send[2] = {local == first ? data[0] : 0.0, local == first ? data[1] : 0.0};
-  MPI_Allreduce(send, all, 2, MPI_DOUBLE, MPI_SUM, lmp->world);
-  tag = (tagint) first;
-  return true;
 }
 
 void EPD::stop_at_lowest(LAMMPS *lmp, tagint mine, const std::string &message)

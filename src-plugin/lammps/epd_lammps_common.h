@@ -46,14 +46,10 @@ namespace EPD {
   std::string particle_error(const std::string &style, tagint tag, double radius, double mass,
                              epd::ParticleDefect defect);
 
-  // Collective: whether any rank flagged an atom (mine > 0, its ID, with two values `data`);
-  // if so, the lowest such ID over all ranks and its values.
   // Collective (every rank calls it, every step it checks): if any rank found a problem (mine:
   // the ID of its atom, 0 if none), all stop with the message of the atom of lowest ID. A
   // per-step error->one on a rank other than 0 can lose its message under mpiexec.
   void stop_at_lowest(LAMMPS *lmp, tagint mine, const std::string &message);
-  bool lowest_flagged_atom(LAMMPS *lmp, tagint mine, const double data[2], tagint &tag,
-                           double all[2]);
 
   // Errors on all ranks, naming the atom of lowest ID, unless every local atom i with select(i)
   // has a radius and mass the model can take.

@@ -7,7 +7,10 @@
 #include "fix.h"
 #include "force.h"
 #include "modify.h"
+#include "neigh_request.h"
 #include "neighbor.h"
+#include "pair.h"
+#include "update.h"
 
 #include <algorithm>
 #include <cstdlib>
@@ -73,4 +76,41 @@ bool LiggghtsHost::logical(LAMMPS *lmp, const std::string &command, const std::s
   }
   fail(lmp, FLERR,
        epd_host::text("Illegal ", command, " command: ", keyword, " expects yes or no"));
+}
+
+// Force::pair_match compares the start of the name with strstr; a hybrid's sub-styles too.
+Pair *LiggghtsHost::pair_of_style(LAMMPS *lmp, const char *style)
+{
+  return lmp->force->pair_match(style, 0);
+}
+
+void LiggghtsHost::request_full_list(LAMMPS *lmp, Fix *fix)
+{
+  const int irequest = lmp->neighbor->request(fix);
+  NeighRequest *request = lmp->neighbor->requests[irequest];
+  request->pair = 0;
+  request->fix = 1;
+  request->half = 0;
+  request->full = 1;
+}
+
+// LIGGGHTS's forward_comm_fix and reverse_comm_fix take the width from what the fix's pack
+// returns per atom (Fix::comm_forward, comm_reverse size the buffers).
+void LiggghtsHost::forward_comm(LAMMPS *lmp, Fix *fix, int)
+{
+  lmp->comm->forward_comm_fix(fix);
+}
+
+void LiggghtsHost::reverse_comm(LAMMPS *lmp, Fix *fix, int)
+{
+  lmp->comm->reverse_comm_fix(fix);
+}
+
+// As LIGGGHTS's fix dt/reset (3.8 has no Update::dt_default nor Output::reset_dt).
+void LiggghtsHost::change_dt(LAMMPS *lmp, double dt)
+{
+  lmp->update->update_time();
+  lmp->update->dt = dt;
+  if (lmp->force->pair) lmp->force->pair->reset_dt();
+  for (int i = 0; i < lmp->modify->nfix; i++) lmp->modify->fix[i]->reset_dt();
 }

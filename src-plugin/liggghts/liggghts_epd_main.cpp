@@ -10,6 +10,7 @@
    EPD styles (see README). */
 
 #include "fix_epd_field_liggghts.h"
+#include "fix_epd_integrate_liggghts.h"
 #include "pair_epd_styles_liggghts.h"
 
 #include "force.h"
@@ -47,7 +48,7 @@ template <class T> Fix *create_fix(LAMMPS *lmp, int narg, char **arg)
   return new T(lmp, narg, arg);
 }
 
-// The EPD styles; fix epd/integrate joins them once its LIGGGHTS adapter exists.
+// The EPD styles.
 void register_epd_styles(LAMMPS *lmp)
 {
   std::map<std::string, Force::PairCreator> &pairs = *lmp->force->pair_map;
@@ -56,6 +57,7 @@ void register_epd_styles(LAMMPS *lmp)
   pairs["epd/yukawa"] = &create_pair<LigEPD::PairYukawa>;
   FixMap &fixes = *(lmp->modify->*fix_map_member());
   fixes["epd/field"] = &create_fix<LigEPD::FixField>;
+  fixes["epd/integrate"] = &create_fix<LigEPD::FixIntegrate>;
 }
 
 }    // namespace

@@ -1,6 +1,6 @@
 /* The host API that the shared adapter templates (epd_host_checks.h, epd_gap_pair.h,
-   epd_pair_styles.h) call: declared once here, defined by each host in its own program
-   (src-plugin/lammps/epd_lammps_common.cpp for the LAMMPS plugin, src-plugin/liggghts/
+   epd_pair_styles.h, epd_integrate_fix.h) call: declared once here, defined by each host in its
+   own program (src-plugin/lammps/epd_lammps_common.cpp for the LAMMPS plugin, src-plugin/liggghts/
    epd_liggghts_common.cpp for build/liggghts-epd). Both hosts name their classes
    LAMMPS_NS::LAMMPS, Pair and Fix. */
 
@@ -42,6 +42,16 @@ struct Api {
   {
     return (int) fixes_of_style(lmp, style).size();
   }
+  // The pair style (or hybrid sub-style) whose name starts with `style`, or null.
+  static LAMMPS_NS::Pair *pair_of_style(LMP *lmp, const char *style);
+  // A full neighbour list of pairs within the pair cut-offs plus skin for the fix.
+  static void request_full_list(LMP *lmp, LAMMPS_NS::Fix *fix);
+  // The fix's ghost communication of `width` doubles per atom (forward: owners to ghosts;
+  // reverse: ghosts to owners).
+  static void forward_comm(LMP *lmp, LAMMPS_NS::Fix *fix, int width);
+  static void reverse_comm(LMP *lmp, LAMMPS_NS::Fix *fix, int width);
+  // A new time step for the rest of the run, as fix dt/reset changes it.
+  static void change_dt(LMP *lmp, double dt);
 };
 
 }    // namespace epd_host

@@ -1,0 +1,296 @@
+/* fix epd/integrate on every host, as a template over the host's Fix, its host API
+   (epd_host_api.h) and its EPD styles (IntegrateStyles): the thin adapter of
+   the core's epd::Integrator (src-plugin/core/epd_integrate.h). It parses the command, keeps the
+   per-atom state with its exchange and restart, communicates for the core (epd::Host), changes
+   the time step, writes the deposition log and the outputs. The host's concrete class
+   (FixEPDIntegrate on LAMMPS, LigEPD::FixIntegrate on LIGGGHTS) adds what differs in signature:
+   the ghost communication overrides. The including file includes the host's fix.h and
+   neigh_list.h first: the host's names are looked up here. */
+
+#ifndef EPD_INTEGRATE_FIX_H
+#define EPD_INTEGRATE_FIX_H
+
+#include "epd_host_checks.h"
+#include "epd_integrate.h"
+#include "epd_integrate_args.h"
+
+#include <cmath>
+#include <cstdio>
+#include <mpi.h>
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+class NeighList;
+}
+
+namespace epd_host {
+
+// The host's EPD styles that fix epd/integrate reads.
+template <class FieldFix, class LubricatePair, class VdWPair, class YukawaPair>
+struct IntegrateStyles {
+  using Field = FieldFix;
+  using Lubricate = LubricatePair;
+  using VdW = VdWPair;
+  using Yukawa = YukawaPair;
+  using NeighList = LAMMPS_NS::NeighList;
+};
+
+template <class HostFix, class Api, class Styles> class IntegrateFix : public HostFix {
+ public:
+  using LMP = typename Api::LMP;
+  using Field = typename Styles::Field;
+  using NeighList = typename Styles::NeighList;
+  static constexpr int NPREV = epd::StepHistory::size;
+  static constexpr int NPERATOM = 2 + NPREV;    // deposition time, what it touched, history
+  // Atom::add_callback's kinds on both hosts (LAMMPS's Atom::GROW, RESTART).
+  static constexpr int GROW_CALLBACK = 0, RESTART_CALLBACK = 1;
+
+  IntegrateFix(LMP *lmp, int narg, char **arg) : HostFix(lmp, narg, arg), host(this)
+  {
+    this->time_integrate = 1;
+    this->scalar_flag = 1;
+    this->extscalar = 0;
+    this->vector_flag = 1;
+    this->size_vector = 11;
+    this->extvector = 0;
+    this->global_freq = 1;
+    this->peratom_flag = 1;
+    this->size_peratom_cols = 0;
+    this->peratom_freq = 1;
+    this->restart_peratom = 1;
+    this->comm_forward = 6;
+    this->comm_reverse = 3;
+    this->nevery = 1;
+
+    parse_integrate_args<Api>(lmp, narg, arg, core.settings, args);
+    require_si_and_spheres<Api>(lmp, kIntegrateStyle);
+
+    IntegrateFix::grow_arrays(this->atom->nmax);
+    this->atom->add_callback(GROW_CALLBACK);
+    this->atom->add_callback(RESTART_CALLBACK);
+    for (int i = 0; i < this->atom->nlocal; i++) IntegrateFix::set_arrays(i);
+
+    if (this->comm->me == 0 && args.log_name != "none") {
+      log_fp = open_deposition_log(args.log_name);
+      if (!log_fp)
+        this->error->one(
+            __FILE__, __LINE__,
+            text(kIntegrateStyle, " cannot open deposition log ", args.log_name).c_str());
+    }
+  }
+
+  ~IntegrateFix() override
+  {
+    if (log_fp) std::fclose(log_fp);
+    this->atom->delete_callback(this->id, GROW_CALLBACK);
+    this->atom->delete_callback(this->id, RESTART_CALLBACK);
+    this->memory->destroy(deposit_time);
+    this->memory->destroy(touched);
+    this->memory->destroy(history);
+  }
+
+  int setmask() override
+  {
+    return LAMMPS_NS::FixConst::INITIAL_INTEGRATE | LAMMPS_NS::FixConst::END_OF_STEP;
+  }
+
+  void init() override
+  {
+    LMP *lmp = this->lmp;
+    auto *atom = this->atom;
+    const char *const style = kIntegrateStyle;
+    require_si_and_spheres<Api>(lmp, style);
+    auto fields = Api::fixes_of_style(lmp, "epd/field");
+    if (fields.size() != 1)
+      Api::fail(lmp, __FILE__, __LINE__,
+                text(style, " requires exactly one fix epd/field (found ", fields.size(), ")"));
+    field = dynamic_cast<Field *>(fields[0]);
+
+    int missing = 0;
+    for (int i = 0; i < atom->nlocal; i++)
+      if ((atom->mask[i] & this->groupbit) && !(atom->mask[i] & field->groupbit)) missing = 1;
+    int any_missing = 0;
+    MPI_Allreduce(&missing, &any_missing, 1, MPI_INT, MPI_MAX, this->world);
+    if (any_missing)
+      Api::fail(lmp, __FILE__, __LINE__,
+                text(style, ": every atom of group ", this->group->names[this->igroup],
+                     " must be in the group of fix epd/field ", field->id));
+
+    require_extended_particles<Api>(lmp, style,
+                                    [&](int i) { return atom->mask[i] & this->groupbit; });
+
+    lubricate =
+        dynamic_cast<typename Styles::Lubricate *>(Api::pair_of_style(lmp, "epd/lubricate"));
+    vdw = dynamic_cast<typename Styles::VdW *>(Api::pair_of_style(lmp, "epd/vdw"));
+    dlayer = dynamic_cast<typename Styles::Yukawa *>(Api::pair_of_style(lmp, "epd/yukawa"));
+    if (!this->comm->ghost_velocity)
+      Api::fail(
+          lmp, __FILE__, __LINE__,
+          text(style, " requires ghost atoms store velocity: use ", Api::comm_velocity_command));
+
+    if (this->force->pair) Api::request_full_list(lmp, this);
+    core.settings.kT = this->force->boltz * core.settings.temperature;
+    dt_next = this->update->dt;
+  }
+
+  void init_list(int, NeighList *ptr) override { list = ptr; }
+
+  void setup(int) override;
+  void initial_integrate(int) override;
+  void end_of_step() override;
+  void reset_dt() override {}
+
+  double compute_scalar() override;
+  double compute_vector(int) override;
+  double memory_usage() override
+  {
+    return (double) this->atom->nmax * NPERATOM * sizeof(double) + core.memory_usage();
+  }
+
+  // per-atom state that travels with atoms and into restart files
+  void grow_arrays(int nmax) override
+  {
+    this->memory->grow(deposit_time, nmax, "epd/integrate:deposit_time");
+    this->memory->grow(touched, nmax, "epd/integrate:touched");
+    this->memory->grow(history, nmax, NPREV, "epd/integrate:history");
+    this->vector_atom = deposit_time;
+  }
+  void copy_arrays(int i, int j, int) override
+  {
+    deposit_time[j] = deposit_time[i];
+    touched[j] = touched[i];
+    for (int k = 0; k < NPREV; k++) history[j][k] = history[i][k];
+  }
+  void set_arrays(int i) override
+  {
+    deposit_time[i] = -1.0;
+    touched[i] = 0.0;
+    epd::StepHistory().pack(history[i]);
+  }
+  int pack_exchange(int i, double *buf) override
+  {
+    buf[0] = deposit_time[i];
+    buf[1] = touched[i];
+    for (int k = 0; k < NPREV; k++) buf[2 + k] = history[i][k];
+    return NPERATOM;
+  }
+  int unpack_exchange(int nlocal, double *buf) override
+  {
+    deposit_time[nlocal] = buf[0];
+    touched[nlocal] = buf[1];
+    for (int k = 0; k < NPREV; k++) history[nlocal][k] = buf[2 + k];
+    return NPERATOM;
+  }
+  int pack_restart(int i, double *buf) override
+  {
+    buf[0] = NPERATOM + 1;
+    return pack_exchange(i, buf + 1) + 1;
+  }
+  void unpack_restart(int nlocal, int nth) override
+  {
+    double **extra = this->atom->extra;
+    int m = 0;
+    for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
+    unpack_exchange(nlocal, &extra[nlocal][m + 1]);
+  }
+  int size_restart(int) override { return NPERATOM + 1; }
+  int maxsize_restart() override { return NPERATOM + 1; }
+
+ protected:
+  // Ghost communication of the core's arrays (the host's overrides call these): forward, the
+  // owners' rows (or atom states) to their ghosts; reverse, ghosts' rows added to their owners.
+  // Each returns the doubles it packed.
+  int pack_ghost_rows(int n, const int *sendlist, double *buf) const;
+  void unpack_ghost_rows(int n, int first, const double *buf);
+  int pack_reverse_rows(int n, int first, double *buf) const;
+  void unpack_reverse_rows(int n, const int *sendlist, const double *buf);
+  // Doubles per atom of the current exchange.
+  int ghost_width() const { return comm_flags ? 1 : comm_width; }
+
+ private:
+  epd::Integrator core;
+  IntegrateArgs args;
+  std::FILE *log_fp = nullptr;
+
+  Field *field = nullptr;
+  typename Styles::Lubricate *lubricate = nullptr;
+  typename Styles::VdW *vdw = nullptr;
+  typename Styles::Yukawa *dlayer = nullptr;    // double layer: a surface force like vdW
+  NeighList *list = nullptr;
+
+  // per-atom persistent state (exchanged with atoms and kept in restarts)
+  double *deposit_time = nullptr;    // -1 until deposited (the per-atom vector output)
+  double *touched = nullptr;         // what it deposited on: atom ID > 0, -1-face for an electrode
+  double **history = nullptr;        // epd::StepHistory rows
+
+  // What the core sees, refreshed before each call (bind()).
+  epd::ElectrodeField electrodes;
+  epd::Interactions interactions;
+
+  // The core's communication: ghost exchange of flat per-atom arrays or of the atom states,
+  // reductions over the host's world.
+  class CoreHost : public epd::Host {
+   public:
+    explicit CoreHost(IntegrateFix *f) : fix(f) {}
+    void forward(double *values, int width) override
+    {
+      fix->comm_flags = nullptr;
+      fix->comm_flat = values;
+      fix->comm_width = width;
+      Api::forward_comm(fix->lmp, fix, width);
+    }
+    void forward_flags(unsigned char *flags) override
+    {
+      fix->comm_flags = flags;
+      Api::forward_comm(fix->lmp, fix, 1);
+      fix->comm_flags = nullptr;
+    }
+    void reverse_sum(double *values, int width) override
+    {
+      fix->comm_flags = nullptr;
+      fix->comm_flat = values;
+      fix->comm_width = width;
+      Api::reverse_comm(fix->lmp, fix, width);
+    }
+    void sum(double *values, int count) override { reduce(values, count, MPI_SUM); }
+    void min(double *values, int count) override { reduce(values, count, MPI_MIN); }
+    void max(double *values, int count) override { reduce(values, count, MPI_MAX); }
+    void stop_at_lowest(epd::tag_t mine, const std::string &message) override
+    {
+      epd_host::stop_at_lowest<Api>(fix->lmp, mine, message);
+    }
+
+   private:
+    IntegrateFix *fix;
+    void reduce(double *values, int count, MPI_Op op)
+    {
+      MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_DOUBLE, op, fix->world);
+    }
+  };
+  CoreHost host;
+  int comm_width = 3;
+  double *comm_flat = nullptr;
+  unsigned char *comm_flags = nullptr;    // non-null: the forward exchange carries atom states
+
+  double dt_next = 0.0;
+
+  void bind();
+  void apply_dt(double dt)
+  {
+    dt_next = dt;
+    if (dt == this->update->dt) return;
+    Api::change_dt(this->lmp, dt);
+  }
+  int record_events(const std::vector<epd::DepositionEvent> &events)    // the global count
+  {
+    return record_deposition_events(this->world, events, log_fp);
+  }
+  double count_resting();
+};
+
+}    // namespace epd_host
+
+#include "epd_integrate_fix_impl.h"
+
+#endif
