@@ -3,17 +3,28 @@
 - 100 steps of the ten-particle deck and of two two-particle decks under fix epd/integrate
   (adaptive step) equal the LAMMPS plugin's to 1e-10 relative, deposition logs included; on 2
   Open MPI ranks they equal the LAMMPS plugin's on 2 ranks to 1e-10 and 1 rank to 1e-8.
+- The paper scene (inputs/liggghts/in.paper_epd: pair gran through hybrid/overlay, fix wall/gran
+  for the electrode) deposits all 100 particles on 1 and 2 ranks. Its deposition times equal
+  those of the LAMMPS deck run with `newton off` (what LIGGGHTS's granular styles need) to 1e-10
+  on the same number of ranks (measured: identical), and those of the LAMMPS deck as it is
+  (newton on) within PAPER_RTOL, the scale of the scene's discretisation error (`epd report`:
+  5.5e-4 at xfrac 0.01 against 0.001; measured 1.9e-4). 1 and 2 ranks agree within PAPER_RTOL
+  too, not 1e-8: the summation order of the pair forces changes with the decomposition and a few
+  particles' step sequences follow (measured 2.0e-4 for one particle, <= 7e-8 for 95 of 100; the
+  LAMMPS plugin with newton off gives the same 2.0e-4 between its 1 and 2 ranks).
 - A restart mid-run continues as on LAMMPS; bad input stops with the LAMMPS error text.
 Skipped, with the reason, without build/liggghts-epd.
 """
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
-from lammps_runner import read_dump
-from test_liggghts import (BAD_DECK, LIGGGHTS, STATE, assert_close, final_frame,
+from lammps_runner import REPO, read_dump
+from test_liggghts import (BAD_DECK, DECKS, LIGGGHTS, RTOL, STATE, assert_close, final_frame,
                            run_deck)
 
 pytestmark = pytest.mark.skipif(
@@ -23,6 +34,24 @@ pytestmark = pytest.mark.skipif(
            "then bash tools/setup.sh)")
 
 INTEGRATOR = "epd/integrate adapt 0.01 1e-12 1e-3 deposit freeze log deposition.log"
+PAPER_RTOL = 5.5e-4
+LAMMPS_PAPER = REPO / "inputs" / "in.paper_epd"
+
+
+def deposition_log(path) -> dict[int, tuple[float, float, int]]:
+    """id -> (time, radius, touched) of a deposition log."""
+    events = {}
+    for line in path.read_text().splitlines():
+        if line.startswith("#") or not line.strip():
+            continue
+        t, i, r, _, _, _, touched = line.split()
+        events[int(i)] = (float(t), float(r), int(touched))
+    return events
+
+
+def largest_time_error(a: dict, b: dict) -> float:
+    assert sorted(a) == sorted(b), "not the same particles deposited"
+    return max(abs(a[k][0] - b[k][0]) / b[k][0] for k in b)
 
 
 @pytest.mark.parametrize("deck", ["in.ten_integrate", "in.two_field", "in.two_yukawa"])
@@ -53,6 +82,45 @@ def test_integrate_two_ranks(tmp_path):
     assert_close(runs["lig2"], runs["lmp2"], STATE, what="2 ranks, LIGGGHTS vs LAMMPS")
     # the solver's sums over ranks change only the last bits (measured 7.5e-10)
     assert_close(runs["lig2"], runs["lig1"], STATE, rtol=1e-8, what="2 ranks vs 1")
+
+
+def run_paper(host, work, nprocs=1, **variables):
+    work.mkdir(parents=True)
+    if host == "liggghts":
+        for name in ("in.paper_epd", "data.paper_epd"):
+            shutil.copy(DECKS / name, work / name)
+        deck = "in.paper_epd"
+    else:
+        shutil.copy(LAMMPS_PAPER, work / "in.paper_lammps")
+        deck = "in.paper_lammps"
+        variables.setdefault("ndump", 0)
+    proc = run_deck(host, deck, work, nprocs=nprocs, nthermo=100000, deplog="deposition.log",
+                    **variables)
+    return proc, deposition_log(work / "deposition.log")
+
+
+def by_particle(events: dict) -> dict:
+    """The events keyed by radius: the LAMMPS deck numbers atoms by rank on 2 ranks."""
+    return {round(r, 18): (t, r, touched) for t, r, touched in events.values()}
+
+
+def test_paper_scene_deposits_as_on_lammps(tmp_path):
+    proc, lig1 = run_paper("liggghts", tmp_path / "lig1")
+    assert "paper_epd: 100 deposited, 100 at rest" in proc.stdout
+    _, lig2 = run_paper("liggghts", tmp_path / "lig2", nprocs=2)
+    _, lmp_off = run_paper("lammps", tmp_path / "lmp_off", newton="off")
+    _, lmp_off2 = run_paper("lammps", tmp_path / "lmp_off2", nprocs=2, newton="off")
+    _, lmp = run_paper("lammps", tmp_path / "lmp")
+    assert len(lig1) == len(lig2) == len(lmp) == 100
+    assert largest_time_error(lig1, lmp_off) <= RTOL
+    assert largest_time_error(by_particle(lig2), by_particle(lmp_off2)) <= RTOL
+    assert {k: e[2] for k, e in lig1.items()} == {k: e[2] for k, e in lmp.items()}
+    err = largest_time_error(lig1, lmp)
+    assert err <= PAPER_RTOL, f"deposition times differ from LAMMPS's by {err:.3g}"
+    err2 = largest_time_error(lig2, lig1)
+    assert err2 <= PAPER_RTOL, f"2 ranks differ from 1 by {err2:.3g}"
+    close = sum(abs(lig2[k][0] - lig1[k][0]) <= 1e-8 * lig1[k][0] for k in lig1)
+    assert close >= 90, f"only {close} of 100 deposition times agree to 1e-8 on 1 and 2 ranks"
 
 
 def test_integrate_restart_continues_as_on_lammps(tmp_path):
