@@ -1,11 +1,12 @@
 /* fix epd/integrate on every host, as a template over the host's Fix, its host API
-   (epd_host_api.h) and its EPD styles (IntegrateStyles): the thin adapter of
-   the core's epd::Integrator (src-plugin/core/epd_integrate.h). It parses the command, keeps the
-   per-atom state with its exchange and restart, communicates for the core (epd::Host), changes
-   the time step, writes the deposition log and the outputs. The host's concrete class
-   (FixEPDIntegrate on LAMMPS, LigEPD::FixIntegrate on LIGGGHTS) adds what differs in signature:
-   the ghost communication overrides. The including file includes the host's fix.h and
-   neigh_list.h first: the host's names are looked up here. */
+   (epd_host_api.h) and its EPD styles (IntegrateStyles): the thin adapter of the core's
+   epd::Integrator (src-plugin/core/epd_integrate.h). It parses the command, keeps the per-atom
+   state with its exchange and restart, communicates for the core (epd::Host), changes the time
+   step, writes the deposition log and the outputs. The host's concrete class (FixEPDIntegrate
+   on LAMMPS, LigEPD::FixIntegrate on LIGGGHTS) adds what differs in signature: the ghost
+   communication overrides. The including header includes the host's atom.h, comm.h, domain.h,
+   error.h, fix.h, force.h, group.h, memory.h, neigh_list.h, neighbor.h and update.h first: some
+   of their names are looked up where this template is defined. */
 
 #ifndef EPD_INTEGRATE_FIX_H
 #define EPD_INTEGRATE_FIX_H
