@@ -1,0 +1,170 @@
+"""fix epd/integrate on the LIGGGHTS 3.8 host (build/liggghts-epd) against the LAMMPS plugin.
+
+- 100 steps of the ten-particle deck and of two two-particle decks under fix epd/integrate
+  (adaptive step) equal the LAMMPS plugin's to 1e-10 relative, deposition logs included; on 2
+  Open MPI ranks they equal the LAMMPS plugin's on 2 ranks to 1e-10 and 1 rank to 1e-8.
+- The paper scene (inputs/liggghts/in.paper_epd: pair gran through hybrid/overlay, fix wall/gran
+  for the electrode) deposits all 100 particles on 1 and 2 ranks. Its deposition times equal
+  those of the LAMMPS deck run with `newton off` (what LIGGGHTS's granular styles need) to 1e-10
+  on the same number of ranks (measured: identical), and those of the LAMMPS deck as it is
+  (newton on) within PAPER_RTOL, the scale of the scene's discretisation error (`epd report`:
+  5.5e-4 at xfrac 0.01 against 0.001; measured 1.9e-4). 1 and 2 ranks agree within PAPER_RTOL
+  too, not 1e-8: the summation order of the pair forces changes with the decomposition and a few
+  particles' step sequences follow (measured 2.0e-4 for one particle, <= 7e-8 for 95 of 100; the
+  LAMMPS plugin with newton off gives the same 2.0e-4 between its 1 and 2 ranks).
+- A restart mid-run continues as on LAMMPS; bad input stops with the LAMMPS error text.
+Skipped, with the reason, without build/liggghts-epd.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from lammps_runner import REPO, read_dump
+from test_liggghts import (BAD_DECK, DECKS, LIGGGHTS, RTOL, STATE, assert_close, final_frame,
+                           run_deck)
+
+pytestmark = pytest.mark.skipif(
+    not LIGGGHTS.exists(),
+    reason="build/liggghts-epd is not built: LIGGGHTS 3.8 or Open MPI was missing when build/ "
+           "was configured (apt-get install liggghts libliggghts-dev openmpi-bin libopenmpi-dev, "
+           "then bash tools/setup.sh)")
+
+INTEGRATOR = "epd/integrate adapt 0.01 1e-12 1e-3 deposit freeze log deposition.log"
+PAPER_RTOL = 5.5e-4
+LAMMPS_PAPER = REPO / "inputs" / "in.paper_epd"
+
+
+def deposition_log(path) -> dict[int, tuple[float, float, int]]:
+    """id -> (time, radius, touched) of a deposition log."""
+    events = {}
+    for line in path.read_text().splitlines():
+        if line.startswith("#") or not line.strip():
+            continue
+        t, i, r, _, _, _, touched = line.split()
+        events[int(i)] = (float(t), float(r), int(touched))
+    return events
+
+
+def largest_time_error(a: dict, b: dict) -> float:
+    assert sorted(a) == sorted(b), "not the same particles deposited"
+    return max(abs(a[k][0] - b[k][0]) / b[k][0] for k in b)
+
+
+@pytest.mark.parametrize("deck", ["in.ten_integrate", "in.two_field", "in.two_yukawa"])
+def test_integrate_trajectory_equals_lammps(deck, tmp_path):
+    frames, logs = {}, {}
+    for host in ("liggghts", "lammps"):
+        work = tmp_path / host
+        run_deck(host, deck, work, steps=100, dump_every=10, integrator=INTEGRATOR)
+        frames[host] = read_dump(work / "dump.forces")
+        logs[host] = (work / "deposition.log").read_text()
+    lig, lmp = frames["liggghts"], frames["lammps"]
+    assert [f["timestep"] for f in lig] == list(range(0, 101, 10)) and len(lmp) == len(lig)
+    assert np.max(np.abs(lig[-1]["x"] - lig[0]["x"])) > 0.0, "nothing moved: checks nothing"
+    for a, b in zip(lig, lmp):
+        assert_close(a, b, STATE, what=f"{deck} step {a['timestep']}")
+    assert logs["liggghts"] == logs["lammps"], "the deposition logs differ"
+
+
+def test_integrate_two_ranks(tmp_path):
+    runs = {}
+    for name, host, nprocs in (("lig1", "liggghts", 1), ("lig2", "liggghts", 2),
+                               ("lmp2", "lammps", 2)):
+        work = tmp_path / name
+        proc = run_deck(host, "in.ten_integrate", work, nprocs=nprocs, steps=100,
+                        dump_every=100, py=nprocs)
+        assert nprocs == 1 or "on 2 procs" in proc.stdout
+        runs[name] = final_frame(work)
+    assert_close(runs["lig2"], runs["lmp2"], STATE, what="2 ranks, LIGGGHTS vs LAMMPS")
+    # the solver's sums over ranks change only the last bits (measured 7.5e-10)
+    assert_close(runs["lig2"], runs["lig1"], STATE, rtol=1e-8, what="2 ranks vs 1")
+
+
+def run_paper(host, work, nprocs=1, **variables):
+    work.mkdir(parents=True)
+    if host == "liggghts":
+        for name in ("in.paper_epd", "data.paper_epd"):
+            shutil.copy(DECKS / name, work / name)
+        deck = "in.paper_epd"
+    else:
+        shutil.copy(LAMMPS_PAPER, work / "in.paper_lammps")
+        deck = "in.paper_lammps"
+        variables.setdefault("ndump", 0)
+    proc = run_deck(host, deck, work, nprocs=nprocs, nthermo=100000, deplog="deposition.log",
+                    **variables)
+    return proc, deposition_log(work / "deposition.log")
+
+
+def by_particle(events: dict) -> dict:
+    """The events keyed by radius: the LAMMPS deck numbers atoms by rank on 2 ranks."""
+    return {round(r, 18): (t, r, touched) for t, r, touched in events.values()}
+
+
+def test_paper_scene_deposits_as_on_lammps(tmp_path):
+    proc, lig1 = run_paper("liggghts", tmp_path / "lig1")
+    assert "paper_epd: 100 deposited, 100 at rest" in proc.stdout
+    _, lig2 = run_paper("liggghts", tmp_path / "lig2", nprocs=2)
+    _, lmp_off = run_paper("lammps", tmp_path / "lmp_off", newton="off")
+    _, lmp_off2 = run_paper("lammps", tmp_path / "lmp_off2", nprocs=2, newton="off")
+    _, lmp = run_paper("lammps", tmp_path / "lmp")
+    assert len(lig1) == len(lig2) == len(lmp) == 100
+    assert largest_time_error(lig1, lmp_off) <= RTOL
+    assert largest_time_error(by_particle(lig2), by_particle(lmp_off2)) <= RTOL
+    assert {k: e[2] for k, e in lig1.items()} == {k: e[2] for k, e in lmp.items()}
+    err = largest_time_error(lig1, lmp)
+    assert err <= PAPER_RTOL, f"deposition times differ from LAMMPS's by {err:.3g}"
+    err2 = largest_time_error(lig2, lig1)
+    assert err2 <= PAPER_RTOL, f"2 ranks differ from 1 by {err2:.3g}"
+    close = sum(abs(lig2[k][0] - lig1[k][0]) <= 1e-8 * lig1[k][0] for k in lig1)
+    assert close >= 90, f"only {close} of 100 deposition times agree to 1e-8 on 1 and 2 ranks"
+
+
+def test_integrate_restart_continues_as_on_lammps(tmp_path):
+    """in.ten_integrate to step 50, restart file, 50 more steps from it: the step history and
+    deposition state come from the file on both hosts."""
+    frames = {}
+    for host in ("liggghts", "lammps"):
+        work = tmp_path / host
+        run_deck(host, "in.ten_write_restart", work, steps=50, dump_every=50,
+                 first="in.ten_integrate")
+        run_deck(host, "in.ten_restart", work, steps=50, dump_every=50, integrator=INTEGRATOR)
+        frames[host] = final_frame(work)
+        assert frames[host]["timestep"] == 100
+    assert_close(frames["liggghts"], frames["lammps"], STATE, what="after restart")
+
+
+FIELD = "fix f all epd/field efield 1 0 0 zeta -1e-3 viscosity 1e-3 permittivity 78 wall xlo 0"
+BAD_INTEGRATE = [
+    (FIELD, "fix i all epd/integrate frobnicate 1",
+     "Unknown fix epd/integrate keyword: frobnicate"),
+    (FIELD, "fix i all epd/integrate adapt 2 1e-12 1", "Fix epd/integrate adapt xfrac must be in "
+     "(0, 1), got 2"),
+    (FIELD, "fix i all epd/integrate deposit glue", "Fix epd/integrate deposit must be freeze or "
+     "contact, got glue"),
+    (FIELD, "fix i all epd/integrate hmin -1", "Fix epd/integrate hmin must be > 0, got -1"),
+    (FIELD, "fix i all epd/integrate temperature 300", "Fix epd/integrate temperature requires "
+     "the seed keyword"),
+    ("", "fix i all epd/integrate", "Fix epd/integrate requires exactly one fix epd/field "
+     "(found 0)"),
+]
+
+
+@pytest.mark.parametrize("field,command,message", BAD_INTEGRATE,
+                         ids=[b[2][:40] for b in BAD_INTEGRATE])
+def test_bad_integrate_input_is_a_liggghts_error_naming_the_style(field, command, message,
+                                                                  tmp_path):
+    for host in ("liggghts", "lammps"):
+        work = tmp_path / host
+        work.mkdir()
+        (work / "in.bad").write_text(BAD_DECK.format(command=field, coeff=command,
+                                                     diameter=6e-6))
+        proc = run_deck(host, "in.bad", work, check=False)
+        output = proc.stdout + proc.stderr
+        assert proc.returncode != 0, f"{host} accepted: {command}"
+        errors = [line for line in output.splitlines() if line.startswith("ERROR")]
+        assert errors, f"{host} stopped without an ERROR line:\n{output[-2000:]}"
+        assert message in errors[0], f"{host}: {errors[0]!r} does not say {message!r}"
