@@ -137,13 +137,6 @@ struct LubricationPair {
 // fix epd/field, per atom
 // ---------------------------------------------------------------------------------------------
 
-// One electrode plane: dimension, side (+1 for a lo face, -1 for hi) and coordinate.
-struct ElectrodeWall {
-  int dim;
-  int side;
-  double coord;
-};
-
 // The face names of the `wall` keyword; the index of `face` (0..5: xlo xhi ylo yhi zlo zhi) or -1.
 inline int wall_face_index(const char *face)
 {
@@ -153,16 +146,11 @@ inline int wall_face_index(const char *face)
   return -1;
 }
 
-inline ElectrodeWall electrode_wall(int face_index, double coord)
-{
-  return {face_index / 2, (face_index % 2 == 0) ? 1 : -1, coord};
-}
-
 // The settings of fix epd/field that the per-atom terms need (references to the fix's own).
 struct FieldTerms {
   const FieldParameters &params;
   const WallLubrication &wall_lub;
-  const std::vector<ElectrodeWall> &walls;
+  const std::vector<Electrode> &walls;
   bool wall_lubrication_on;
   // With fix epd/integrate the resistances and the inertia are integrated there: only the field
   // and gravity forces are added (drag and wall forces of the current v are still reported).
@@ -192,7 +180,7 @@ inline FieldAtomResult apply_field_terms(const FieldTerms &s, const double x[3],
   const FieldForces ff = field_forces(s.params, radius, mass, v);
   double wall_force[3] = {0.0, 0.0, 0.0};
   bool near_wall = false;
-  for (const ElectrodeWall &w : s.walls) {
+  for (const Electrode &w : s.walls) {
     const double gap = wall_gap(x[w.dim], w.coord, w.side, radius);
     if (!s.wall_lubrication_on || !s.wall_lub.acts(radius, gap)) continue;
     near_wall = true;

@@ -46,13 +46,6 @@ struct FixedPartner {
   PairDoubleLayer dlayer;
 };
 
-struct Electrode {
-  int dim;
-  int side;    // +1: the fluid is at larger coordinates (a lo face); -1: a hi face
-  double coord;
-  int face;    // 0..5: xlo xhi ylo yhi zlo zhi
-};
-
 struct LoneSettings {
   double viscosity = 0.0;
   bool wall_lubrication = true;

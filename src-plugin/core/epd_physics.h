@@ -146,6 +146,38 @@ inline double wall_gap(double x, double coord, int side, double radius)
   return side * (x - coord) - radius;
 }
 
+// An electrode plane: dimension, side (+1: the fluid is at larger coordinates, a lo face; -1: a
+// hi face), coordinate, and face 0..5 = xlo xhi ylo yhi zlo zhi. The one electrode type of every
+// adapter and of the integrator; made by make_electrode() or electrode_from_face().
+struct Electrode {
+  int dim;
+  int side;
+  double coord;
+  int face;
+};
+inline int electrode_face(int dim, int side)
+{
+  return 2 * dim + (side > 0 ? 0 : 1);
+}
+inline Electrode make_electrode(int dim, int side, double coord)
+{
+  return {dim, side, coord, electrode_face(dim, side)};
+}
+inline Electrode electrode_from_face(int face, double coord)
+{
+  return make_electrode(face / 2, (face % 2 == 0) ? 1 : -1, coord);
+}
+// Gap of a sphere (centre x, radius) to the electrode.
+inline double electrode_gap(const Electrode &w, const double *x, double radius)
+{
+  return wall_gap(x[w.dim], w.coord, w.side, radius);
+}
+// What an atom deposited on, as the deposition log writes it: -1 - face for an electrode.
+inline double electrode_touched(const Electrode &w)
+{
+  return -1.0 - w.face;
+}
+
 // Eq 18.
 inline double reduced_radius(double ri, double rj)
 {

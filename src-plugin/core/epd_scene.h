@@ -46,26 +46,6 @@ inline bool is_deposited(unsigned char s)
   return s & STATE_DEPOSITED;
 }
 
-// An electrode face (epd::Electrode: dim, side, coord, face 0..5 = xlo xhi ylo yhi zlo zhi).
-inline int electrode_face(int dim, int side)
-{
-  return 2 * dim + (side > 0 ? 0 : 1);
-}
-inline Electrode make_electrode(int dim, int side, double coord)
-{
-  return {dim, side, coord, electrode_face(dim, side)};
-}
-// Gap of a sphere (centre x, radius) to the electrode.
-inline double electrode_gap(const Electrode &w, const double *x, double radius)
-{
-  return wall_gap(x[w.dim], w.coord, w.side, radius);
-}
-// What an atom deposited on, as the deposition log writes it: -1 - face for an electrode.
-inline double electrode_touched(const Electrode &w)
-{
-  return -1.0 - w.face;
-}
-
 // A half or full neighbour list of the local atoms (LAMMPS NeighList layout); entries may carry
 // special bits above `mask`. No list: ilist == nullptr.
 struct NeighborView {

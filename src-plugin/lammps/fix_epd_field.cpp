@@ -73,7 +73,7 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
       if (which < 0)
         error->all(FLERR, "{} wall face must be one of xlo xhi ylo yhi zlo zhi, got {}", STYLE,
                    face);
-      const Wall w = epd::electrode_wall(which, number("wall", iarg + 2));
+      const Wall w = epd::electrode_from_face(which, number("wall", iarg + 2));
       for (const Wall &other : walls)
         if (other.dim == w.dim && other.side == w.side)
           error->all(FLERR, "{} wall {} is given twice", STYLE, face);

@@ -29,7 +29,7 @@ class FixEPDField : public Fix {
   double compute_vector(int) override;
 
   // One electrode plane: dimension, side (+1 for a lo face, -1 for hi) and coordinate.
-  using Wall = epd::ElectrodeWall;
+  using Wall = epd::Electrode;
 
   // For fix epd/integrate, which treats drag, wall lubrication and added mass itself.
   const epd::FieldParameters &field_parameters() const { return params; }

@@ -111,8 +111,9 @@ void FixField::parse_wall(int narg, char **arg, int iarg)
   const int which = epd::wall_face_index(face);
   if (which < 0)
     fail(lmp, FLERR, text(STYLE, " wall face must be one of xlo xhi ylo yhi zlo zhi, got ", face));
-  const epd::ElectrodeWall w = epd::electrode_wall(which, number(lmp, "wall", narg, arg, iarg + 2));
-  for (const epd::ElectrodeWall &other : walls)
+  const epd::Electrode w =
+      epd::electrode_from_face(which, number(lmp, "wall", narg, arg, iarg + 2));
+  for (const epd::Electrode &other : walls)
     if (other.dim == w.dim && other.side == w.side)
       fail(lmp, FLERR, text(STYLE, " wall ", face, " is given twice"));
   if (domain->periodicity[w.dim])
@@ -129,7 +130,7 @@ int FixField::setmask()
 void FixField::init()
 {
   epd_host::require_si_and_spheres<LiggghtsHost>(lmp, STYLE);
-  for (const epd::ElectrodeWall &w : walls)
+  for (const epd::Electrode &w : walls)
     if (domain->periodicity[w.dim])
       fail(lmp, FLERR, text(STYLE, " wall requires a non-periodic ", "xyz"[w.dim], " dimension"));
   resistances_elsewhere = LiggghtsHost::count_fixes(lmp, "epd/integrate") > 0;

@@ -29,13 +29,13 @@ namespace LigEPD {
     // For pair epd/yukawa (and fix epd/integrate, once it has a LIGGGHTS adapter).
     const epd::FieldParameters &field_parameters() const { return params; }
     const epd::WallLubrication &wall_lubrication() const { return wall_lub; }
-    const std::vector<epd::ElectrodeWall> &wall_list() const { return walls; }
+    const std::vector<epd::Electrode> &wall_list() const { return walls; }
     bool wall_lubrication_enabled() const { return wall_lubrication_on; }
 
    protected:
     epd::FieldParameters params;
     epd::WallLubrication wall_lub;
-    std::vector<epd::ElectrodeWall> walls;
+    std::vector<epd::Electrode> walls;
     bool wall_lubrication_on;
     bool resistances_elsewhere;    // fix epd/integrate integrates drag, wall lubrication, inertia
 

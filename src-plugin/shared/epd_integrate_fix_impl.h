@@ -41,9 +41,7 @@ template <class HostFix, class Api, class Styles> void IntegrateFix<HostFix, Api
   electrodes.params = field->field_parameters();
   electrodes.wall = field->wall_lubrication();
   electrodes.wall_lubrication_on = field->wall_lubrication_enabled();
-  electrodes.walls.clear();
-  for (const auto &w : field->wall_list())
-    electrodes.walls.push_back(epd::make_electrode(w.dim, w.side, w.coord));
+  electrodes.walls = field->wall_list();
 
   const int ntypes = atom->ntypes;
   interactions.resize(ntypes);
