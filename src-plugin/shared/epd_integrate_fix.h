@@ -225,7 +225,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
   double *touched = nullptr;         // what it deposited on: atom ID > 0, -1-face for an electrode
   double **history = nullptr;        // epd::StepHistory rows
 
-  // What the core sees, refreshed before each call (bind()).
+  // What the core sees of the run (bind_laws(), at setup); atoms are rebound before each call.
   epd::ElectrodeField electrodes;
   epd::Interactions interactions;
 
@@ -277,6 +277,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
   double dt_next = 0.0;
 
   void bind();
+  void bind_laws();
   void apply_dt(double dt)
   {
     dt_next = dt;

@@ -9,7 +9,8 @@
 
 namespace epd_host {
 
-// The views of this step for the core: atoms, neighbour list, electrodes, laws per type pair.
+// The views of this step for the core: atoms and neighbour list (the host reallocates and
+// resorts them), with the electrodes and laws of the run (bind_laws()).
 template <class HostFix, class Api, class Styles> void IntegrateFix<HostFix, Api, Styles>::bind()
 {
   auto *atom = this->atom;
@@ -38,6 +39,15 @@ template <class HostFix, class Api, class Styles> void IntegrateFix<HostFix, Api
   auto *domain = this->domain;
   for (int d = 0; d < 3; d++) scene.period[d] = domain->periodicity[d] ? domain->prd[d] : 0.0;
 
+  core.bind(scene, {deposit_time, touched, history}, electrodes, interactions, host);
+}
+
+// The electrodes and the laws per type pair, which stay the same over a run: once at its setup
+// (a pair_coeff or fix change between runs is seen by the next one).
+template <class HostFix, class Api, class Styles>
+void IntegrateFix<HostFix, Api, Styles>::bind_laws()
+{
+  auto *atom = this->atom;
   electrodes.params = field->field_parameters();
   electrodes.wall = field->wall_lubrication();
   electrodes.wall_lubrication_on = field->wall_lubrication_enabled();
@@ -58,7 +68,6 @@ template <class HostFix, class Api, class Styles> void IntegrateFix<HostFix, Api
       law.repels = dlayer && dlayer->acts_on_types(it, jt);
       if (law.repels) law.dlayer = dlayer->evaluator(it, jt);
     }
-  core.bind(scene, {deposit_time, touched, history}, electrodes, interactions, host);
 }
 
 template <class HostFix, class Api, class Styles>
@@ -76,6 +85,7 @@ void IntegrateFix<HostFix, Api, Styles>::setup(int)
   core.settings.max_move = max_move;
 
   // An atom whose centre lies behind an electrode cannot be placed back unambiguously.
+  bind_laws();
   bind();
   epd::Electrode wall = epd::make_electrode(0, 1, 0.0);
   const epd::tag_t behind = core.behind_electrode(wall);
