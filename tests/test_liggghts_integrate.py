@@ -123,6 +123,18 @@ def test_paper_scene_deposits_as_on_lammps(tmp_path):
     assert close >= 90, f"only {close} of 100 deposition times agree to 1e-8 on 1 and 2 ranks"
 
 
+@pytest.mark.xfail(strict=True, reason="issue 8 target not met yet: 1 and 2 ranks differ by about "
+                   "2e-4 (the summation order of the forces depends on the decomposition)")
+def test_paper_scene_two_ranks_equal_one_to_1e8(tmp_path):
+    """The issue's target: the paper scene's deposition times on 2 Open MPI ranks equal the 1-rank
+    run to 1e-8 relative. Strict xfail: it reports once the core sums in an order that does not
+    depend on the decomposition."""
+    _, lig1 = run_paper("liggghts", tmp_path / "lig1")
+    _, lig2 = run_paper("liggghts", tmp_path / "lig2", nprocs=2)
+    assert len(lig1) == len(lig2) == 100
+    assert largest_time_error(lig2, lig1) <= 1e-8
+
+
 def test_integrate_restart_continues_as_on_lammps(tmp_path):
     """in.ten_integrate to step 50, restart file, 50 more steps from it: the step history and
     deposition state come from the file on both hosts."""
