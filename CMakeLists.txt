@@ -58,6 +58,11 @@ add_executable(epd_integrate_tests src-plugin/core/tests/test_epd_integrate.cpp
 target_link_libraries(epd_integrate_tests PRIVATE epd_core)
 target_compile_options(epd_integrate_tests PRIVATE -Wall -Wextra)
 add_test(NAME epd_integrate_tests COMMAND epd_integrate_tests)
+# exact sums, partner-order pair sums and symmetric laws (fix epd/integrate reproducible yes)
+add_executable(epd_reproducible_tests src-plugin/core/tests/test_epd_reproducible.cpp)
+target_link_libraries(epd_reproducible_tests PRIVATE epd_core)
+target_compile_options(epd_reproducible_tests PRIVATE -Wall -Wextra)
+add_test(NAME epd_reproducible_tests COMMAND epd_reproducible_tests)
 
 # --- LIGGGHTS 3.8 host: build/liggghts-epd --------------------------------------------------------
 # Debian's liggghts + libliggghts-dev (headers in include/liggghts, -lliggghts) with Open MPI's

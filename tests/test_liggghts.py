@@ -227,6 +227,9 @@ BAD_INPUT = [
      "Fix epd/field viscosity must be > 0, got 0"),
     ("fix f all epd/field efield 1 0 0 zeta 1e-3 viscosity 1e-3 permittivity 78 frobnicate 1", "",
      6e-6, "Unknown fix epd/field keyword: frobnicate"),
+    ("fix f all epd/field efield 1 0 0 zeta 1e-3 viscosity 1e-3 permittivity 78 "
+     "wall_lubrication maybe", "", 6e-6,
+     "Fix epd/field wall_lubrication must be yes or no, got maybe"),
 ]
 
 

@@ -8,10 +8,11 @@
   those of the LAMMPS deck run with `newton off` (what LIGGGHTS's granular styles need) to 1e-10
   on the same number of ranks (measured: identical), and those of the LAMMPS deck as it is
   (newton on) within PAPER_RTOL, the scale of the scene's discretisation error (`epd report`:
-  5.5e-4 at xfrac 0.01 against 0.001; measured 1.9e-4). 1 and 2 ranks agree within PAPER_RTOL
-  too, not 1e-8: the summation order of the pair forces changes with the decomposition and a few
-  particles' step sequences follow (measured 2.0e-4 for one particle, <= 7e-8 for 95 of 100; the
-  LAMMPS plugin with newton off gives the same 2.0e-4 between its 1 and 2 ranks).
+  5.5e-4 at xfrac 0.01 against 0.001; measured 1.9e-4). By default 1 and 2 ranks agree to the
+  last bits only (measured 1.3e-7: the pair styles sum forces, and the solver its dot products,
+  in an order that depends on the decomposition); with `reproducible yes` they are the same bits
+  (the issue's 1e-8; measured: identical), and equal to the LAMMPS plugin's run with
+  `reproducible yes` on 1 and on 2 ranks.
 - A restart mid-run continues as on LAMMPS; bad input stops with the LAMMPS error text.
 Skipped, with the reason, without build/liggghts-epd.
 """
@@ -123,16 +124,23 @@ def test_paper_scene_deposits_as_on_lammps(tmp_path):
     assert close >= 90, f"only {close} of 100 deposition times agree to 1e-8 on 1 and 2 ranks"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8 target not met yet: 1 and 2 ranks differ by about "
-                   "2e-4 (the summation order of the forces depends on the decomposition)")
-def test_paper_scene_two_ranks_equal_one_to_1e8(tmp_path):
+def test_paper_scene_reproducible_on_two_ranks(tmp_path):
     """The issue's target: the paper scene's deposition times on 2 Open MPI ranks equal the 1-rank
-    run to 1e-8 relative. Strict xfail: it reports once the core sums in an order that does not
-    depend on the decomposition."""
-    _, lig1 = run_paper("liggghts", tmp_path / "lig1")
-    _, lig2 = run_paper("liggghts", tmp_path / "lig2", nprocs=2)
-    assert len(lig1) == len(lig2) == 100
+    run to 1e-8 relative. With `reproducible yes` they are the same bits, as are the LAMMPS
+    plugin's on 1 and 2 MPICH ranks (its 2-rank run numbers the atoms differently: compared by
+    radius)."""
+    _, lig1 = run_paper("liggghts", tmp_path / "lig1", reproducible="yes")
+    _, lig2 = run_paper("liggghts", tmp_path / "lig2", nprocs=2, reproducible="yes")
+    _, lmp1 = run_paper("lammps", tmp_path / "lmp1", newton="off", reproducible="yes")
+    _, lmp2 = run_paper("lammps", tmp_path / "lmp2", nprocs=2, newton="off", reproducible="yes")
+    assert len(lig1) == len(lig2) == len(lmp1) == len(lmp2) == 100
     assert largest_time_error(lig2, lig1) <= 1e-8
+    assert lig2 == lig1, "2 ranks do not give the bits of 1 rank"
+    def times(events):    # by radius, without `touched` (an atom ID)
+        return {r: t for r, (t, _, _) in by_particle(events).items()}
+
+    assert times(lmp1) == times(lig1), "LAMMPS and LIGGGHTS differ"
+    assert times(lmp2) == times(lmp1), "LAMMPS: 2 ranks differ from 1"
 
 
 def test_integrate_restart_continues_as_on_lammps(tmp_path):
@@ -162,6 +170,8 @@ BAD_INTEGRATE = [
      "the seed keyword"),
     ("", "fix i all epd/integrate", "Fix epd/integrate requires exactly one fix epd/field "
      "(found 0)"),
+    (FIELD, "fix i all epd/integrate reproducible maybe", "Fix epd/integrate reproducible must "
+     "be yes or no, got maybe"),
 ]
 
 

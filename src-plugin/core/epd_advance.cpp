@@ -163,6 +163,7 @@ void Integrator::advance_free(double dt, bool corrector)
     }
   }
   solver.tol = settings.cg_tol;
+  solver.reproducible = settings.reproducible;
   solver.advance(*host, nlocal, nlocal + scene.nghost, dt, steps, free_flag.data(), scene.v,
                  fext.rows(), couplings, contacts, vnew.rows(), disp.rows(), constrained,
                  corrector ? vpred.rows() : nullptr);
@@ -242,15 +243,12 @@ void Integrator::project_held_gaps(double dt)
       if (!(excess > 0.0) || r == 0.0) continue;
       const double mi = 1.0 / radius[i];
       const double mj = (c.kind == ContactKind::Pair) ? 1.0 / radius[j] : 0.0;
-      for (int d = 0; d < 3; d++) {
-        shift[3 * i + d] -= excess * mi / (mi + mj) * end[d] / r;
-        shift[3 * j + d] += excess * mj / (mi + mj) * end[d] / r;
-      }
+      // Each atom of a pair holds the contact and moves itself (the partner's copy is mirrored).
+      for (int d = 0; d < 3; d++) shift[3 * i + d] -= excess * mi / (mi + mj) * end[d] / r;
       moved += 1.0;
     }
     host->sum(&moved, 1);
     if (moved == 0.0) break;
-    host->reverse_sum(shift.data(), 3);
     for (int i = 0; i < nlocal; i++) {
       if (!free_flag[i]) continue;
       for (int d = 0; d < 3; d++) {

@@ -39,7 +39,7 @@ void Integrator::grow_scratch()
   if (status.size() < (size_t) nall) status.resize(nall);
   resistance.resize(6 * (size_t) scene.nlocal);
   for (Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &vpred, &disp,
-                         &half, &xmid, &fbrown})
+                         &half, &xmid, &xowner, &fbrown})
     vec->resize(nall);
 }
 
@@ -47,7 +47,7 @@ double Integrator::memory_usage() const
 {
   double bytes = (double) status.capacity() + resistance.capacity() * sizeof(double);
   for (const Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &vpred,
-                               &disp, &half, &xmid, &fbrown})
+                               &disp, &half, &xmid, &xowner, &fbrown})
     bytes += (double) vec->bytes();
   bytes += (double) steps.capacity() * sizeof(ExponentialStep);
   bytes += (double) (couplings.capacity() + lubricated.capacity()) * sizeof(Coupling);
@@ -113,6 +113,13 @@ void Integrator::find_near_pairs()
       near.push_back({i, j, gap <= 1.5 * settings.deposit_gap && contact_holds(i, j, gap)});
     }
     near_count[i] = (int) near.size() - near_first[i];
+    // In the order of the partners' positions (x, then y, then z), not of the host's neighbour
+    // list, which depends on the decomposition (and the IDs too, as create_atoms numbers them
+    // by rank): every per-atom sum over near pairs is then made in the same order on any number
+    // of ranks.
+    std::sort(near.begin() + near_first[i], near.end(), [&](const NearPair &a, const NearPair &b) {
+      return std::lexicographical_compare(x[a.j], x[a.j] + 3, x[b.j], x[b.j] + 3);
+    });
   }
 }
 
@@ -156,6 +163,10 @@ void Integrator::assemble_start()
 {
   grow_scratch();
   set_states();
+  // The owners' positions on the ghosts too, for the periodic images of contact_lines().
+  for (int i = 0; i < scene.nlocal; i++)
+    for (int d = 0; d < 3; d++) xowner[i][d] = scene.x[i][d];
+  host->forward(xowner.flat(), 3);
   find_near_pairs();
   find_held();
   find_lone();

@@ -33,14 +33,48 @@ bool Integrator::contact_holds(int i, int j, double gap) const
 }
 
 /* ----------------------------------------------------------------------------------------------
-   Contacts of the step: pairs (free-free, stored on the side of the lower ID; free with an atom
-   of known velocity) and, with deposit contact, the electrode planes. A contact touching at the
-   start of the step (gap <= 1.5 hmin) starts active; the others within reach are candidates
-   that become active if the step would close them below hmin. An active contact ends the step
-   at the gap hmin (an overlap is kept, not pushed out) along the line of centres predicted for the
-   end of the step, e: e . (r0 + dx_i - dx_j) = Ri + Rj + hmin. Then |r0 + d| >= e . (r0 + d):
+   Contacts of the step: pairs (free-free, held by both atoms, the copy of the higher ID being
+   the mirror; free with an atom of known velocity) and, with deposit contact, the electrode planes.
+A contact touching at the start of the step (gap <= 1.5 hmin) starts active; the others within reach
+are candidates that become active if the step would close them below hmin. An active contact ends
+the step at the gap hmin (an overlap is kept, not pushed out) along the line of centres predicted
+for the end of the step, e: e . (r0 + dx_i - dx_j) = Ri + Rj + hmin. Then |r0 + d| >= e . (r0 + d):
    a held pair never overlaps, and its gap errs by |d - d_predicted|^2 / (2r) only.
 ------------------------------------------------------------------------------------------------- */
+
+/* ----------------------------------------------------------------------------------------------
+   The lines of centres x_i - x_j of a pair contact at the step's start (del0) and at the assembly
+   positions x (del; x = the start, or the midpoint x0 + half), as the copy of the pair's first
+   atom (by owner position) computes them, negated on the other. The two copies of a contact are
+   then the same bits, which the solve needs (their multipliers must stay equal), also for a pair
+   across a periodic boundary, whose ghost image is its owner's position plus the box length,
+   rounded: x_i - (x_j + L) and x_j - (x_i - L) differ in the last bit.
+------------------------------------------------------------------------------------------------- */
+
+void Integrator::contact_lines(int i, int j, double **x, double del0[3], double del[3])
+{
+  double **x0 = scene.x;
+  double **own = xowner.rows();
+  bool image = false;
+  double shift[3] = {0.0, 0.0, 0.0};    // x0_j = owner position of j + shift (rounded)
+  for (int d = 0; d < 3; d++) {
+    del0[d] = x0[i][d] - x0[j][d];
+    del[d] = x[i][d] - x[j][d];
+    if (scene.period[d] > 0.0 && x0[j][d] != own[j][d]) {
+      shift[d] = std::round((x0[j][d] - own[j][d]) / scene.period[d]) * scene.period[d];
+      image = image || shift[d] != 0.0;
+    }
+  }
+  if (!image || std::lexicographical_compare(x0[i], x0[i] + 3, own[j], own[j] + 3)) return;
+  // j comes first: its owner sees it at own_j and i at its image x0_i - shift, both moved by
+  // their half steps at the midpoint.
+  const bool midpoint = x != x0;
+  for (int d = 0; d < 3; d++) {
+    const double image_i = x0[i][d] - shift[d];
+    del0[d] = -(own[j][d] - image_i);
+    del[d] = midpoint ? -((own[j][d] + half[j][d]) - (image_i + half[i][d])) : del0[d];
+  }
+}
 
 void Integrator::add_contacts(double **x)
 {
@@ -58,15 +92,12 @@ void Integrator::add_contacts(double **x)
     const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
     if (!contact_partner(i, j) && !deposit) continue;
     const bool pair = is_free(status[j]);
-    if (pair && scene.tag[i] >= scene.tag[j]) continue;
+    if (pair && scene.tag[i] == scene.tag[j]) continue;    // an atom and its periodic image
     // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
     // predicted for the end of the step (2 r - r0).
     double del0[3], del[3], end[3];
-    for (int d = 0; d < 3; d++) {
-      del0[d] = x0[i][d] - x0[j][d];
-      del[d] = x[i][d] - x[j][d];
-      end[d] = 2.0 * del[d] - del0[d];
-    }
+    contact_lines(i, j, x, del0, del);
+    for (int d = 0; d < 3; d++) end[d] = 2.0 * del[d] - del0[d];
     const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
     const double rend = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
     if (r == 0.0 || rend == 0.0) continue;
@@ -74,6 +105,7 @@ void Integrator::add_contacts(double **x)
     c.i = i;
     c.j = j;
     c.kind = pair ? ContactKind::Pair : ContactKind::Fixed;
+    c.mirror = pair && scene.tag[i] > scene.tag[j];
     for (int d = 0; d < 3; d++) {
       c.n[d] = end[d] / rend;
       c.na[d] = del[d] / r;
@@ -85,7 +117,8 @@ void Integrator::add_contacts(double **x)
     c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
     if (!pair)
       c.partner_vn = c.n[0] * scene.v[j][0] + c.n[1] * scene.v[j][1] + c.n[2] * scene.v[j][2];
-    c.touching = p.touching;
+    // (both copies of a pair decide it on the same bits)
+    c.touching = pair ? gap0 <= 1.5 * hmin && contact_holds(i, j, gap0) : p.touching;
     c.if_held = deposit;
     const double gap = surface_gap(r, radius[i], radius[j]);
     // the net attraction (negative: a double-layer repulsion that the contact must overcome)

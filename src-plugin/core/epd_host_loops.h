@@ -13,6 +13,7 @@
 #include "epd_checks.h"
 #include "epd_physics.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -40,13 +41,42 @@ struct HalfListView {
   int neighmask;    // the host's NEIGHMASK (special-bond bits above it)
 };
 
+// The force of one pair on one of its atoms, for sums in the order of the partners.
+struct PartnerForce {
+  int atom;
+  const double *partner_x;    // the partner's position, the key of the order
+  double f[3];
+};
+
 struct PairAtomsView {
   double *const *x;
   double *const *f;
   const double *radius;
   int nlocal;
   bool newton_pair;
+  // With partner_order (and newton off), each atom's force is summed in the order of its
+  // partners' positions, not of the neighbour list, which depends on the decomposition: the
+  // same bits on any number of ranks. `scratch` holds the pair forces meanwhile.
+  bool partner_order = false;
+  std::vector<PartnerForce> *scratch = nullptr;
 };
+
+// Adds the pair forces of `forces` to f, per atom in the order of its partners' positions (x,
+// then y, then z).
+inline void add_in_partner_order(std::vector<PartnerForce> &forces, double *const *f)
+{
+  std::sort(forces.begin(), forces.end(), [](const PartnerForce &a, const PartnerForce &b) {
+    if (a.atom != b.atom) return a.atom < b.atom;
+    return std::lexicographical_compare(a.partner_x, a.partner_x + 3, b.partner_x, b.partner_x + 3);
+  });
+  for (size_t k = 0; k < forces.size();) {
+    const int atom = forces[k].atom;
+    double sum[3] = {0.0, 0.0, 0.0};
+    for (; k < forces.size() && forces[k].atom == atom; k++)
+      for (int d = 0; d < 3; d++) sum[d] += forces[k].f[d];
+    for (int d = 0; d < 3; d++) f[atom][d] += sum[d];
+  }
+}
 
 // The pair loop of the EPD pair styles: for each pair of the half list within the cut-off of its
 // gap, fpair = pair_force(i, j, del, rsq, r, gap, evdwl) with del = x_i - x_j (evdwl to be set
@@ -61,6 +91,8 @@ inline void compute_gap_pairs(const HalfListView &list, const PairAtomsView &ato
   double *const *x = atoms.x;
   double *const *f = atoms.f;
   const double *radius = atoms.radius;
+  const bool partner_order = atoms.partner_order && atoms.scratch;
+  if (partner_order) atoms.scratch->clear();
   for (int ii = 0; ii < list.inum; ii++) {
     const int i = list.ilist[ii];
     const double xi[3] = {x[i][0], x[i][1], x[i][2]};
@@ -76,13 +108,23 @@ inline void compute_gap_pairs(const HalfListView &list, const PairAtomsView &ato
       if (!pair_in_range(ri, radius[j], rsq, cutoff_factor, r, gap)) continue;
       double evdwl = 0.0;
       const double fpair = pair_force(i, j, del, rsq, r, gap, evdwl);
-      for (int d = 0; d < 3; d++) fi[d] += del[d] * fpair;
-      if (atoms.newton_pair || j < atoms.nlocal)
-        for (int d = 0; d < 3; d++) f[j][d] -= del[d] * fpair;
       if (tally) tally_pair(i, j, evdwl, fpair, del);
+      const bool to_j = atoms.newton_pair || j < atoms.nlocal;
+      if (partner_order) {
+        atoms.scratch->push_back({i, x[j], {del[0] * fpair, del[1] * fpair, del[2] * fpair}});
+        if (to_j)
+          atoms.scratch->push_back(
+              {j, x[i], {-(del[0] * fpair), -(del[1] * fpair), -(del[2] * fpair)}});
+        continue;
+      }
+      for (int d = 0; d < 3; d++) fi[d] += del[d] * fpair;
+      if (to_j)
+        for (int d = 0; d < 3; d++) f[j][d] -= del[d] * fpair;
     }
-    for (int d = 0; d < 3; d++) f[i][d] += fi[d];
+    if (!partner_order)
+      for (int d = 0; d < 3; d++) f[i][d] += fi[d];
   }
+  if (partner_order) add_in_partner_order(*atoms.scratch, f);
 }
 
 // The energy of a conservative surface force (PairVanDerWaals, PairDoubleLayer), shifted to zero

@@ -104,6 +104,7 @@ class Integrator {
   Vec3Array vnew, vpred;    // the step's new v; the predictor's (a guess)
   Vec3Array disp;           // the step's displacement
   Vec3Array half, xmid;     // half the predictor's displacement; the midpoint positions
+  Vec3Array xowner;         // positions as their owners hold them (ghosts: no periodic shift)
   Vec3Array fbrown;         // the step's random force (Brownian), drawn at its start
   std::vector<ExponentialStep> steps;
   std::vector<unsigned char> free_flag;       // per local atom: integrated here
@@ -150,6 +151,7 @@ class Integrator {
   void add_midpoint_surface_forces(double **x);
   void add_pair_resistances(double **x, bool midpoint);
   void add_contacts(double **x);
+  void contact_lines(int i, int j, double **x, double del0[3], double del[3]);
   bool contact_partner(int i, int j) const;
   bool contact_holds(int i, int j, double gap) const;
   bool capturing(int i, int j, double gap, double closing) const;

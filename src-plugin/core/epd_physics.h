@@ -253,18 +253,19 @@ struct PairVanDerWaals {
   // Magnitude of the attraction (N), Eq 16.
   double attraction(double ri, double rj, double gap) const
   {
+    // Written in ri + rj and ri rj only, so that (ri, rj) and (rj, ri) give the same bits.
     const double h = std::max(gap, gap_floor);
-    const double rirj = ri * rj;
-    const double a = h + 2.0 * ri + 2.0 * rj;
-    const double b = h * h + 2.0 * h * ri + 2.0 * h * rj + 4.0 * rirj;
-    return 32.0 * hamaker * rirj * rirj * rirj * (h + ri + rj) / (3.0 * h * h * a * a * b * b);
+    const double rirj = ri * rj, rsum = ri + rj;
+    const double a = h + 2.0 * rsum;
+    const double b = h * a + 4.0 * rirj;
+    return 32.0 * hamaker * rirj * rirj * rirj * (h + rsum) / (3.0 * h * h * a * a * b * b);
   }
 
   double energy(double ri, double rj, double gap) const
   {
     const double h = std::max(gap, gap_floor);
     const double rirj = ri * rj;
-    const double outer = h * (h + 2.0 * ri + 2.0 * rj);      // r^2 - (Ri+Rj)^2
+    const double outer = h * (h + 2.0 * (ri + rj));          // r^2 - (Ri+Rj)^2
     const double inner = (h + 2.0 * ri) * (h + 2.0 * rj);    // r^2 - (Ri-Rj)^2
     const double u =
         -hamaker / 6.0 * (2.0 * rirj / outer + 2.0 * rirj / inner + std::log(outer / inner));

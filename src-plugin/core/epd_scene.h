@@ -189,6 +189,9 @@ struct IntegrateSettings {
   bool substep = true;           // sub-steps of lone approaches (adapt, freeze)
   bool catch_captures = true;    // a capture ends within one step (see step_limit)
   double max_move = HUGE_VAL;    // largest displacement per step (m)
+  // The same bits on any number of ranks: exact global sums in the solve (epd_exact_sum.h) and
+  // the EPD pair styles' forces summed per atom in the order of the partners' positions.
+  bool reproducible = false;
 };
 
 // The host's communication: ghost exchange of per-atom arrays (SolverHost), reductions over all

@@ -23,22 +23,25 @@
 #ifndef EPD_STEP_SOLVER_H
 #define EPD_STEP_SOLVER_H
 
+#include "epd_exact_sum.h"
 #include "epd_integrator.h"
 
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 namespace epd {
 
 // What the solver needs from its host: ghost exchange of per-atom values (atom-major arrays of
 // `width` doubles per atom over local + ghost atoms) and global sums. Called per solver
-// iteration, never per pair.
+// iteration, never per pair. Every per-atom sum is made by the atom's owner (pairs are held on
+// both sides), so no ghost values are ever summed back.
 class SolverHost {
  public:
   virtual ~SolverHost() = default;
-  virtual void forward(double *values, int width) = 0;        // owners' values to their ghosts
-  virtual void reverse_sum(double *values, int width) = 0;    // ghosts' values added to owners
-  virtual void sum(double *values, int count) = 0;            // in place, over all ranks
+  virtual void forward(double *values, int width) = 0;               // owners' values to ghosts
+  virtual void sum(double *values, int count) = 0;                   // in place, over all ranks
+  virtual void sum_integers(std::int64_t *values, int count) = 0;    // in place, exact
 };
 
 // Lubrication between two free atoms, seen from local atom i (the other side stores its own).
@@ -49,7 +52,7 @@ struct Coupling {
 };
 
 enum class ContactKind : unsigned char {
-  Pair,     // two free atoms (stored once, on one side); j local or ghost
+  Pair,     // two free atoms (held on both sides, see Contact::mirror); j local or ghost
   Fixed,    // partner of known velocity (its normal velocity is in target)
   Wall      // an electrode plane
 };
@@ -71,13 +74,19 @@ struct Contact {
   // spurious density at hmin, where the mobility is least and the noise cannot carry it off).
   double restitution = 0.0;
   double rebound = 0.0;    // after the active set: the fixed normal force (1 + e) lambda (N)
+  // A pair contact is held by the owners of both atoms, each applying its reaction to its own
+  // atom, so that every per-atom sum is made by the owner in one order on any decomposition. The
+  // copy on the side of the higher ID (n, na reversed; closing, adhesion, lambda the same bits)
+  // is the mirror: global sums and counts leave it out.
+  bool mirror = false;
 };
 
 class StepSolver {
  public:
   double tol = 1e-13;    // MINRES: relative residual in the preconditioner's norm
   int maxiter = 2000;
-  int max_sweeps = 40;    // active-set sweeps
+  int max_sweeps = 40;          // active-set sweeps
+  bool reproducible = false;    // exact global dot products (epd_exact_sum.h)
 
   // diagnostics of the last call
   int iterations = 0;       // MINRES iterations, summed over the sweeps
@@ -102,7 +111,6 @@ class StepSolver {
   const std::vector<ExponentialStep> *steps_ = nullptr;
   const std::vector<Coupling> *couplings_ = nullptr;
   std::vector<Contact> *contacts_ = nullptr;
-  bool ghost_pairs_ = false;    // some active pair contact has a ghost partner (reverse sums)
 
   std::vector<int> system_;                          // local atoms in the coupled system
   std::vector<unsigned char> in_system_, solved_;    // per local atom: in it; solved once
@@ -110,7 +118,7 @@ class StepSolver {
   std::vector<int> rebounded_;                       // ... of contacts with a fixed rebound
   std::vector<double> gain_;          // per atom (local + ghost): W as xx yy zz xy xz yz
   std::vector<double> precond_;       // per active contact: 1 / (J W J^T)
-  std::vector<double> member_;        // per atom: in the system (ghost-summed)
+  std::vector<double> member_;        // per local atom: in the system
   std::vector<double> geff_;          // explicit force with held adhesion cancelled
   std::vector<double> vel_, disp_;    // per atom (local + ghost), 3 each
 
@@ -125,7 +133,7 @@ class StepSolver {
   void precondition(const KVec &in, KVec &out) const;
   double dot(SolverHost &host, const KVec &a, const KVec &b) const;
   void minres(SolverHost &host);
-  void gather_system(SolverHost &host, const unsigned char *is_free);
+  void gather_system(const unsigned char *is_free);
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -138,11 +146,28 @@ inline void StepSolver::resize(KVec &k) const
 
 inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) const
 {
+  const std::vector<Contact> &contacts = *contacts_;
+  if (reproducible) {
+    // Each atom's three products are summed in one order on any decomposition; only the sum
+    // over atoms (whose order follows the ranks' local indices) needs to be exact.
+    ExactSum s;
+    for (int i : system_)
+      s.add(a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] +
+            a.v[3 * i + 2] * b.v[3 * i + 2]);
+    for (int c : active_)
+      if (!contacts[c].mirror) s.add(a.l[c] * b.l[c]);
+    std::int64_t words[ExactSum::kWords];
+    s.pack(words);
+    host.sum_integers(words, ExactSum::kWords);
+    s.unpack(words);
+    return s.value();
+  }
   double s = 0.0;
   for (int i : system_)
     s +=
         a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] + a.v[3 * i + 2] * b.v[3 * i + 2];
-  for (int c : active_) s += a.l[c] * b.l[c];
+  for (int c : active_)
+    if (!contacts[c].mirror) s += a.l[c] * b.l[c];
   host.sum(&s, 1);
   return s;
 }
@@ -151,8 +176,6 @@ inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) co
 inline void StepSolver::apply(SolverHost &host, KVec &in, KVec &out)
 {
   host.forward(in.v.data(), 3);
-  if (ghost_pairs_)    // ghosts collect the contact forces on their atoms for the reverse sum
-    std::fill(out.v.begin() + 3 * (size_t) nlocal_, out.v.end(), 0.0);
   for (int i : system_) (*steps_)[i].apply_inverse_gain(&in.v[3 * i], &out.v[3 * i]);
   for (const Coupling &c : *couplings_) {
     const double *p = &in.v[3 * c.j];
@@ -166,12 +189,10 @@ inline void StepSolver::apply(SolverHost &host, KVec &in, KVec &out)
     if (c.kind == ContactKind::Pair) {
       const double *vj = &in.v[3 * c.j];
       jv -= c.n[0] * vj[0] + c.n[1] * vj[1] + c.n[2] * vj[2];
-      for (int d = 0; d < 3; d++) out.v[3 * c.j + d] += in.l[k] * c.n[d];
     }
     for (int d = 0; d < 3; d++) out.v[3 * c.i + d] -= in.l[k] * c.n[d];
     out.l[k] = -jv;
   }
-  if (ghost_pairs_) host.reverse_sum(out.v.data(), 3);
 }
 
 inline void StepSolver::precondition(const KVec &in, KVec &out) const
@@ -249,26 +270,14 @@ inline void StepSolver::minres(SolverHost &host)
   }
 }
 
-// The system atoms: local free atoms with a lubricated free neighbour or an active contact
-// (a ghost partner of a pair contact tells its owner through a reverse sum).
-inline void StepSolver::gather_system(SolverHost &host, const unsigned char *is_free)
+// The system atoms: local free atoms with a lubricated free neighbour or an active contact (both
+// atoms of a pair contact hold it).
+inline void StepSolver::gather_system(const unsigned char *is_free)
 {
   std::fill(member_.begin(), member_.end(), 0.0);
   for (const Coupling &c : *couplings_) member_[c.i] = 1.0;
-  ghost_pairs_ = false;
   for (const std::vector<int> *list : {&active_, &rebounded_})
-    for (int k : *list) {
-      const Contact &c = (*contacts_)[k];
-      member_[c.i] = 1.0;
-      if (c.kind == ContactKind::Pair) {
-        member_[c.j] = 1.0;
-        if (c.j >= nlocal_) ghost_pairs_ = true;
-      }
-    }
-  double flags[2] = {ghost_pairs_ ? 1.0 : 0.0, 0.0};
-  host.sum(flags, 1);
-  ghost_pairs_ = flags[0] > 0.0;
-  if (ghost_pairs_) host.reverse_sum(member_.data(), 1);
+    for (int k : *list) member_[(*contacts_)[k].i] = 1.0;
   system_.clear();
   for (int i = 0; i < nlocal_; i++)
     if (is_free[i] && member_[i] > 0.0) system_.push_back(i);
@@ -312,7 +321,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
            n[2] * (g[4] * n[0] + g[5] * n[1] + g[2] * n[2]);
   };
 
-  member_.assign(nall, 0.0);
+  member_.assign(nlocal, 0.0);
   geff_.assign(3 * (size_t) nall, 0.0);
   vel_.assign(3 * (size_t) nall, 0.0);
   disp_.assign(3 * (size_t) nall, 0.0);
@@ -343,7 +352,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
       if (contacts[k].active) active_.push_back((int) k);
       if (contacts[k].rebound != 0.0) rebounded_.push_back((int) k);
     }
-    gather_system(host, is_free);
+    gather_system(is_free);
 
     // Explicit force with the adhesion of active contacts cancelled, and the constrained atoms.
     std::fill(geff_.begin(), geff_.end(), 0.0);
@@ -356,15 +365,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
         const double force = c.active ? c.adhesion : c.rebound;
         for (int d = 0; d < 3; d++) geff_[3 * c.i + d] += force * dir[d];
         member_[c.i] = 1.0;
-        if (c.kind == ContactKind::Pair) {
-          for (int d = 0; d < 3; d++) geff_[3 * c.j + d] -= force * dir[d];
-          member_[c.j] = 1.0;
-        }
       }
-    if (ghost_pairs_) {
-      host.reverse_sum(geff_.data(), 3);
-      host.reverse_sum(member_.data(), 1);
-    }
     for (int i = 0; i < nlocal; i++) {
       constrained[i] = (is_free[i] && member_[i] > 0.0) ? 1 : 0;
       for (int d = 0; d < 3; d++) geff_[3 * i + d] += fext[i][d];
@@ -394,7 +395,8 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
       b_.l[k] = -(contacts[k].closing / dt + contacts[k].partner_vn);
       x_.l[k] = contacts[k].lambda;
     }
-    double nsys[2] = {(double) system_.size(), (double) active_.size()};
+    double nsys[2] = {(double) system_.size(), 0.0};
+    for (int k : active_) nsys[1] += contacts[k].mirror ? 0.0 : 1.0;
     host.sum(nsys, 2);
     nsystem = nsys[0];
     nactive = nsys[1];

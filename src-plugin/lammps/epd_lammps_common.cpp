@@ -48,15 +48,6 @@ void LammpsHost::request_half_list(LAMMPS *lmp, Pair *pair)
   lmp->neighbor->add_request(pair);
 }
 
-bool LammpsHost::logical(LAMMPS *lmp, const std::string &command, const std::string &keyword,
-                         int narg, char **arg, int index)
-{
-  if (index >= narg)
-    fail(lmp, FLERR,
-         epd_host::text("Illegal ", command, " command: ", keyword, " expects yes or no"));
-  return utils::logical(FLERR, arg[index], false, lmp) == 1;
-}
-
 // LAMMPS sends ghost atoms the whole ghost cut-off.
 void LammpsHost::cover_ghosts(LAMMPS *, double) {}
 
@@ -78,11 +69,6 @@ void LammpsHost::request_full_list(LAMMPS *lmp, Fix *fix)
 void LammpsHost::forward_comm(LAMMPS *lmp, Fix *fix, int width)
 {
   lmp->comm->forward_comm(fix, width);
-}
-
-void LammpsHost::reverse_comm(LAMMPS *lmp, Fix *fix, int width)
-{
-  lmp->comm->reverse_comm(fix, width);
 }
 
 // As fix dt/reset.

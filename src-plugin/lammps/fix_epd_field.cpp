@@ -1,5 +1,6 @@
 #include "fix_epd_field.h"
 
+#include "epd_field_args.h"
 #include "epd_host_checks.h"
 #include "epd_lammps_common.h"
 
@@ -28,87 +29,12 @@ FixEPDField::FixEPDField(LAMMPS *lmp, int narg, char **arg) :
   extvector = 1;
   for (double &s : sums) s = 0.0;
 
-  bool have_efield = false, have_zeta = false, have_viscosity = false, have_permittivity = false;
-  const std::string cmd = "fix epd/field";
-  auto number = [&](const char *key, int index) {
-    return EPD::parse_number(lmp, cmd, key, narg, arg, index);
-  };
-  auto positive = [&](const char *key, int index, bool allow_zero = false) {
-    return EPD::parse_positive(lmp, cmd, STYLE, key, narg, arg, index, allow_zero);
-  };
-
-  int iarg = 3;
-  while (iarg < narg) {
-    const char *key = arg[iarg];
-    if (strcmp(key, "efield") == 0) {
-      for (int d = 0; d < 3; d++) params.efield[d] = number(key, iarg + 1 + d);
-      have_efield = true;
-      iarg += 4;
-    } else if (strcmp(key, "zeta") == 0) {
-      params.zeta = number(key, iarg + 1);
-      have_zeta = true;
-      iarg += 2;
-    } else if (strcmp(key, "viscosity") == 0) {
-      params.viscosity = positive(key, iarg + 1);
-      have_viscosity = true;
-      iarg += 2;
-    } else if (strcmp(key, "permittivity") == 0) {
-      params.rel_permittivity = positive(key, iarg + 1);
-      have_permittivity = true;
-      iarg += 2;
-    } else if (strcmp(key, "kappa") == 0) {
-      params.kappa = positive(key, iarg + 1);
-      iarg += 2;
-    } else if (strcmp(key, "gravity") == 0) {
-      for (int d = 0; d < 3; d++) params.gravity[d] = number(key, iarg + 1 + d);
-      iarg += 4;
-    } else if (strcmp(key, "fluid_density") == 0) {
-      params.fluid_density = positive(key, iarg + 1, true);
-      iarg += 2;
-    } else if (strcmp(key, "wall") == 0) {
-      if (iarg + 2 >= narg)
-        error->all(FLERR, "Illegal fix epd/field command: wall expects FACE COORD");
-      const char *face = arg[iarg + 1];
-      const int which = epd::wall_face_index(face);
-      if (which < 0)
-        error->all(FLERR, "{} wall face must be one of xlo xhi ylo yhi zlo zhi, got {}", STYLE,
-                   face);
-      const Wall w = epd::electrode_from_face(which, number("wall", iarg + 2));
-      for (const Wall &other : walls)
-        if (other.dim == w.dim && other.side == w.side)
-          error->all(FLERR, "{} wall {} is given twice", STYLE, face);
-      if (domain->periodicity[w.dim])
-        error->all(FLERR, "{} wall {} requires a non-periodic {} dimension", STYLE, face,
-                   "xyz"[w.dim]);
-      walls.push_back(w);
-      iarg += 3;
-    } else if (strcmp(key, "wall_lubrication") == 0) {
-      if (iarg + 1 >= narg)
-        error->all(FLERR, "Illegal fix epd/field command: wall_lubrication expects yes or no");
-      wall_lubrication_on = utils::logical(FLERR, arg[iarg + 1], false, lmp) == 1;
-      iarg += 2;
-    } else if (strcmp(key, "wall_cutoff") == 0) {
-      wall_lub.cutoff_factor = positive(key, iarg + 1);
-      iarg += 2;
-    } else if (strcmp(key, "wall_hmin") == 0) {
-      wall_lub.gap_floor = positive(key, iarg + 1);
-      iarg += 2;
-    } else if (strcmp(key, "wall_resistance") == 0) {
-      wall_lub.model = EPD::parse_resistance_model(lmp, cmd, STYLE, key, narg, arg, iarg + 1);
-      iarg += 2;
-    } else {
-      error->all(FLERR, "Unknown fix epd/field keyword: {}", key);
-    }
-  }
-
-  const char *missing = !have_efield         ? "efield"
-                        : !have_zeta         ? "zeta"
-                        : !have_viscosity    ? "viscosity"
-                        : !have_permittivity ? "permittivity"
-                                             : nullptr;
-  if (missing)
-    error->all(FLERR, "Illegal fix epd/field command: missing required keyword {}", missing);
-  wall_lub.viscosity = params.viscosity;
+  epd::ElectrodeField parsed;
+  epd_host::parse_field_args<EPD::LammpsHost>(lmp, narg, arg, domain->periodicity, parsed);
+  params = parsed.params;
+  wall_lub = parsed.wall;
+  wall_lubrication_on = parsed.wall_lubrication_on;
+  walls = parsed.walls;
   EPD::require_si_and_spheres(lmp, STYLE);
 }
 

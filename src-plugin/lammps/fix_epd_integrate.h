@@ -51,14 +51,6 @@ class FixEPDIntegrate : public epd_host::IntegrateFix<Fix, EPD::LammpsHost, EPDL
   {
     unpack_ghost_rows(n, first, buf);
   }
-  int pack_reverse_comm(int n, int first, double *buf) override
-  {
-    return pack_reverse_rows(n, first, buf);
-  }
-  void unpack_reverse_comm(int n, int *list, double *buf) override
-  {
-    unpack_reverse_rows(n, list, buf);
-  }
 };
 
 }    // namespace LAMMPS_NS

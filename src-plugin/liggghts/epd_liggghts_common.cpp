@@ -65,19 +65,6 @@ std::vector<Fix *> LiggghtsHost::fixes_of_style(LAMMPS *lmp, const char *style)
   return found;
 }
 
-bool LiggghtsHost::logical(LAMMPS *lmp, const std::string &command, const std::string &keyword,
-                           int narg, char **arg, int index)
-{
-  static const char *const yes[] = {"yes", "on", "true", "1"};
-  static const char *const no[] = {"no", "off", "false", "0"};
-  for (int k = 0; k < 4 && index < narg; k++) {
-    if (strcmp(arg[index], yes[k]) == 0) return true;
-    if (strcmp(arg[index], no[k]) == 0) return false;
-  }
-  fail(lmp, FLERR,
-       epd_host::text("Illegal ", command, " command: ", keyword, " expects yes or no"));
-}
-
 // Force::pair_match compares the start of the name with strstr; a hybrid's sub-styles too.
 Pair *LiggghtsHost::pair_of_style(LAMMPS *lmp, const char *style)
 {
@@ -94,16 +81,11 @@ void LiggghtsHost::request_full_list(LAMMPS *lmp, Fix *fix)
   request->full = 1;
 }
 
-// LIGGGHTS's forward_comm_fix and reverse_comm_fix take the width from what the fix's pack
-// returns per atom (Fix::comm_forward, comm_reverse size the buffers).
+// LIGGGHTS's forward_comm_fix takes the width from what the fix's pack returns per atom
+// (Fix::comm_forward sizes the buffers).
 void LiggghtsHost::forward_comm(LAMMPS *lmp, Fix *fix, int)
 {
   lmp->comm->forward_comm_fix(fix);
-}
-
-void LiggghtsHost::reverse_comm(LAMMPS *lmp, Fix *fix, int)
-{
-  lmp->comm->reverse_comm_fix(fix);
 }
 
 // As LIGGGHTS's fix dt/reset (3.8 has no Update::dt_default nor Output::reset_dt).

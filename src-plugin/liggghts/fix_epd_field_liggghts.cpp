@@ -1,5 +1,6 @@
 #include "fix_epd_field_liggghts.h"
 
+#include "epd_field_args.h"
 #include "epd_host_checks.h"
 #include "epd_liggghts_common.h"
 
@@ -20,23 +21,10 @@ using namespace FixConst;
 using epd_host::text;
 
 static const char *const STYLE = "Fix epd/field";
-static const char *const COMMAND = "fix epd/field";
 
 [[noreturn]] static void fail(LAMMPS *lmp, const char *file, int line, const std::string &message)
 {
   LiggghtsHost::fail(lmp, file, line, message);
-}
-
-static double number(LAMMPS *lmp, const char *key, int narg, char **arg, int index)
-{
-  return epd_host::parse_number<LiggghtsHost>(lmp, COMMAND, key, narg, arg, index);
-}
-
-static double positive(LAMMPS *lmp, const char *key, int narg, char **arg, int index,
-                       bool allow_zero)
-{
-  return epd_host::parse_positive<LiggghtsHost>(lmp, COMMAND, STYLE, key, narg, arg, index,
-                                                allow_zero);
 }
 
 FixField::FixField(LAMMPS *lmp, int narg, char **arg) :
@@ -50,76 +38,13 @@ FixField::FixField(LAMMPS *lmp, int narg, char **arg) :
   for (double &s : sums) s = 0.0;
   for (double &s : sums_local) s = 0.0;
 
-  // Keyword -> (count of numbers, where they go, whether they must be > 0 / >= 0).
-  struct NumberKey {
-    const char *key;
-    int count;
-    double *target;
-    int sign;    // 0: any, 1: > 0, 2: >= 0
-    bool required;
-    bool seen;
-  };
-  NumberKey keys[] = {
-      {"efield", 3, params.efield, 0, true, false},
-      {"zeta", 1, &params.zeta, 0, true, false},
-      {"viscosity", 1, &params.viscosity, 1, true, false},
-      {"permittivity", 1, &params.rel_permittivity, 1, true, false},
-      {"kappa", 1, &params.kappa, 1, false, false},
-      {"gravity", 3, params.gravity, 0, false, false},
-      {"fluid_density", 1, &params.fluid_density, 2, false, false},
-      {"wall_cutoff", 1, &wall_lub.cutoff_factor, 1, false, false},
-      {"wall_hmin", 1, &wall_lub.gap_floor, 1, false, false},
-  };
-  int iarg = 3;
-  while (iarg < narg) {
-    const char *key = arg[iarg];
-    NumberKey *found = nullptr;
-    for (NumberKey &k : keys)
-      if (strcmp(key, k.key) == 0) found = &k;
-    if (found) {
-      for (int d = 0; d < found->count; d++)
-        found->target[d] = found->sign == 0
-                               ? number(lmp, key, narg, arg, iarg + 1 + d)
-                               : positive(lmp, key, narg, arg, iarg + 1 + d, found->sign == 2);
-      found->seen = true;
-      iarg += 1 + found->count;
-    } else if (strcmp(key, "wall") == 0) {
-      parse_wall(narg, arg, iarg);
-      iarg += 3;
-    } else if (strcmp(key, "wall_lubrication") == 0) {
-      wall_lubrication_on = LiggghtsHost::logical(lmp, COMMAND, key, narg, arg, iarg + 1);
-      iarg += 2;
-    } else if (strcmp(key, "wall_resistance") == 0) {
-      wall_lub.model = epd_host::parse_resistance_model<LiggghtsHost>(lmp, COMMAND, STYLE, key,
-                                                                      narg, arg, iarg + 1);
-      iarg += 2;
-    } else {
-      fail(lmp, FLERR, text("Unknown fix epd/field keyword: ", key));
-    }
-  }
-  for (const NumberKey &k : keys)
-    if (k.required && !k.seen)
-      fail(lmp, FLERR, text("Illegal fix epd/field command: missing required keyword ", k.key));
-  wall_lub.viscosity = params.viscosity;
+  epd::ElectrodeField parsed;
+  epd_host::parse_field_args<LiggghtsHost>(lmp, narg, arg, domain->periodicity, parsed);
+  params = parsed.params;
+  wall_lub = parsed.wall;
+  wall_lubrication_on = parsed.wall_lubrication_on;
+  walls = parsed.walls;
   epd_host::require_si_and_spheres<LiggghtsHost>(lmp, STYLE);
-}
-
-void FixField::parse_wall(int narg, char **arg, int iarg)
-{
-  if (iarg + 2 >= narg) fail(lmp, FLERR, "Illegal fix epd/field command: wall expects FACE COORD");
-  const char *face = arg[iarg + 1];
-  const int which = epd::wall_face_index(face);
-  if (which < 0)
-    fail(lmp, FLERR, text(STYLE, " wall face must be one of xlo xhi ylo yhi zlo zhi, got ", face));
-  const epd::Electrode w =
-      epd::electrode_from_face(which, number(lmp, "wall", narg, arg, iarg + 2));
-  for (const epd::Electrode &other : walls)
-    if (other.dim == w.dim && other.side == w.side)
-      fail(lmp, FLERR, text(STYLE, " wall ", face, " is given twice"));
-  if (domain->periodicity[w.dim])
-    fail(lmp, FLERR,
-         text(STYLE, " wall ", face, " requires a non-periodic ", "xyz"[w.dim], " dimension"));
-  walls.push_back(w);
 }
 
 int FixField::setmask()

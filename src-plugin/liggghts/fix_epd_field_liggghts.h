@@ -41,8 +41,6 @@ namespace LigEPD {
 
     double sums_local[epd::kFieldSums], sums[epd::kFieldSums];
     bool sums_current;
-
-    void parse_wall(int narg, char **arg, int iarg);
     void check_particles_and_bounds();
   };
 

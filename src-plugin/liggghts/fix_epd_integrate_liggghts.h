@@ -1,7 +1,7 @@
 /* LIGGGHTS 3.8 adapter of fix epd/integrate: the shared template
    (src-plugin/shared/epd_integrate_fix.h, the same code as on LAMMPS) on LIGGGHTS's Fix, plus
    what differs in signature: the ghost communication (pack_comm / unpack_comm; LIGGGHTS's
-   Comm::forward_comm_fix and reverse_comm_fix expect the doubles per atom as the return value). */
+   Comm::forward_comm_fix expects the doubles per atom as the return value). */
 
 #ifndef LIG_FIX_EPD_INTEGRATE_LIGGGHTS_H
 #define LIG_FIX_EPD_INTEGRATE_LIGGGHTS_H
@@ -39,15 +39,6 @@ namespace LigEPD {
       return ghost_width();
     }
     void unpack_comm(int n, int first, double *buf) override { unpack_ghost_rows(n, first, buf); }
-    int pack_reverse_comm(int n, int first, double *buf) override
-    {
-      pack_reverse_rows(n, first, buf);
-      return ghost_width();
-    }
-    void unpack_reverse_comm(int n, int *list, double *buf) override
-    {
-      unpack_reverse_rows(n, list, buf);
-    }
   };
 
 }    // namespace LigEPD

@@ -84,6 +84,10 @@ template <class HostPair, class Host> class GapPair : public HostPair {
   // sub-style is assigned to), for fix epd/integrate.
   bool acts_on_types(int itype, int jtype) const { return active[itype][jtype] != 0; }
 
+  // Set by fix epd/integrate (reproducible yes, newton off): each atom's force summed in the
+  // order of its partners' positions (epd::compute_gap_pairs).
+  bool partner_order = false;
+
  protected:
   std::string name;                         // "epd/vdw"
   std::string style;                        // "Pair style epd/vdw" for messages
@@ -91,6 +95,7 @@ template <class HostPair, class Host> class GapPair : public HostPair {
   double gap_floor;                         // hmin
   std::vector<double> maxrad;               // per-type maximum radius, refreshed by init_style()
   std::vector<std::vector<char>> active;    // type pairs this style was initialised for
+  std::vector<epd::PartnerForce> partner_forces;    // scratch of the partner-order sums
 
   [[noreturn]] void fail(const std::string &message) const
   {
@@ -172,7 +177,8 @@ template <class HostPair, class Host> class GapPair : public HostPair {
     const int newton_pair = this->force->newton_pair;
     const epd::HalfListView half{list->inum, list->ilist, list->numneigh, list->firstneigh,
                                  NEIGHMASK};
-    const epd::PairAtomsView atoms{atom->x, atom->f, atom->radius, nlocal, newton_pair != 0};
+    const epd::PairAtomsView atoms{atom->x,          atom->f,       atom->radius,   nlocal,
+                                   newton_pair != 0, partner_order, &partner_forces};
     epd::compute_gap_pairs(half, atoms, cutoff_factor, this->evflag != 0, fn,
                            [&](int i, int j, double evdwl, double fpair, const double *del) {
                              this->ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, del[0],

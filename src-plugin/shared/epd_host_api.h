@@ -27,9 +27,6 @@ struct Api {
   // Whether the whole word is a number, and its value.
   static bool is_number(const char *word);
   static double numeric(LMP *lmp, const char *word);
-  // yes/no (on/off, true/false, 1/0) after `keyword`; anything else is an error naming both.
-  static bool logical(LMP *lmp, const std::string &command, const std::string &keyword, int narg,
-                      char **arg, int index);
   // A type range I, I*J, * ... within 1..ntypes.
   static void bounds(LMP *lmp, const char *word, int ntypes, int &lo, int &hi);
   // An ordinary half neighbour list for the pair style.
@@ -46,10 +43,8 @@ struct Api {
   static LAMMPS_NS::Pair *pair_of_style(LMP *lmp, const char *style);
   // A full neighbour list of pairs within the pair cut-offs plus skin for the fix.
   static void request_full_list(LMP *lmp, LAMMPS_NS::Fix *fix);
-  // The fix's ghost communication of `width` doubles per atom (forward: owners to ghosts;
-  // reverse: ghosts to owners).
+  // The fix's ghost communication of `width` doubles per atom, owners to ghosts.
   static void forward_comm(LMP *lmp, LAMMPS_NS::Fix *fix, int width);
-  static void reverse_comm(LMP *lmp, LAMMPS_NS::Fix *fix, int width);
   // A new time step for the rest of the run, as fix dt/reset changes it.
   static void change_dt(LMP *lmp, double dt);
 };

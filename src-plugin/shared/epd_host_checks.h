@@ -88,6 +88,24 @@ epd::ResistanceModel parse_resistance_model(LMP *lmp, const std::string &command
              text(style, " ", keyword, " must be paper or accurate, got ", arg[index]));
 }
 
+// yes/no (also on/off, true/false, 1/0, as LAMMPS's utils::logical) after `keyword`.
+template <class Host, class LMP>
+bool parse_logical(LMP *lmp, const std::string &command, const std::string &style,
+                   const std::string &keyword, int narg, char **arg, int index)
+{
+  if (index >= narg)
+    Host::fail(lmp, __FILE__, __LINE__,
+               text("Illegal ", command, " command: ", keyword, " expects yes or no"));
+  static const char *const yes[] = {"yes", "on", "true", "1"};
+  static const char *const no[] = {"no", "off", "false", "0"};
+  for (int k = 0; k < 4; k++) {
+    if (std::strcmp(arg[index], yes[k]) == 0) return true;
+    if (std::strcmp(arg[index], no[k]) == 0) return false;
+  }
+  Host::fail(lmp, __FILE__, __LINE__,
+             text(style, " ", keyword, " must be yes or no, got ", arg[index]));
+}
+
 // A number after `keyword` that must be > 0 (or >= 0 with allow_zero); errors name `style`
 // ("Fix epd/field", "Pair style epd/vdw") and the keyword.
 template <class Host, class LMP>

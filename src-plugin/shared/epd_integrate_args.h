@@ -54,7 +54,7 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
     return false;
   };
   auto yes_no = [&](const char *key, int index) {
-    return Host::logical(lmp, cmd, key, narg, arg, index);
+    return parse_logical<Host>(lmp, cmd, style, key, narg, arg, index);
   };
 
   bool have_seed = false;
@@ -97,6 +97,8 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
       out.max_move_user = positive(key, iarg + 1);
     } else if (strcmp(key, "substep") == 0) {
       set.substep = yes_no(key, iarg + 1);
+    } else if (strcmp(key, "reproducible") == 0) {
+      set.reproducible = yes_no(key, iarg + 1);
     } else if (strcmp(key, "capture") == 0) {
       set.catch_captures = either(key, iarg + 1, "catch", "resolve");
     } else if (strcmp(key, "cg_tol") == 0) {

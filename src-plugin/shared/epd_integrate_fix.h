@@ -16,6 +16,7 @@
 #include "epd_integrate_args.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <mpi.h>
 #include <string>
@@ -61,7 +62,6 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     this->peratom_freq = 1;
     this->restart_peratom = 1;
     this->comm_forward = 6;
-    this->comm_reverse = 3;
     this->nevery = 1;
 
     parse_integrate_args<Api>(lmp, narg, arg, core.settings, args);
@@ -130,6 +130,15 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
           lmp, __FILE__, __LINE__,
           text(style, " requires ghost atoms store velocity: use ", Api::comm_velocity_command));
 
+    // reproducible yes: the pair styles sum each atom's force in the order of its partners,
+    // which needs every pair force on a ghost to stay there (newton off).
+    const bool reproducible = core.settings.reproducible;
+    if (reproducible && this->force->newton_pair)
+      Api::fail(lmp, __FILE__, __LINE__,
+                text(style, " reproducible yes requires newton off (the command newton off)"));
+    if (lubricate) lubricate->partner_order = reproducible;
+    if (vdw) vdw->partner_order = reproducible;
+    if (dlayer) dlayer->partner_order = reproducible;
     if (this->force->pair) Api::request_full_list(lmp, this);
     core.settings.kT = this->force->boltz * core.settings.temperature;
     dt_next = this->update->dt;
@@ -199,13 +208,10 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
   int maxsize_restart() override { return NPERATOM + 1; }
 
  protected:
-  // Ghost communication of the core's arrays (the host's overrides call these): forward, the
-  // owners' rows (or atom states) to their ghosts; reverse, ghosts' rows added to their owners.
-  // Each returns the doubles it packed.
+  // Ghost communication of the core's arrays (the host's overrides call these): the owners' rows
+  // (or atom states) to their ghosts. Returns the doubles it packed.
   int pack_ghost_rows(int n, const int *sendlist, double *buf) const;
   void unpack_ghost_rows(int n, int first, const double *buf);
-  int pack_reverse_rows(int n, int first, double *buf) const;
-  void unpack_reverse_rows(int n, const int *sendlist, const double *buf);
   // Doubles per atom of the current exchange.
   int ghost_width() const { return comm_flags ? 1 : comm_width; }
 
@@ -247,14 +253,11 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
       Api::forward_comm(fix->lmp, fix, 1);
       fix->comm_flags = nullptr;
     }
-    void reverse_sum(double *values, int width) override
-    {
-      fix->comm_flags = nullptr;
-      fix->comm_flat = values;
-      fix->comm_width = width;
-      Api::reverse_comm(fix->lmp, fix, width);
-    }
     void sum(double *values, int count) override { reduce(values, count, MPI_SUM); }
+    void sum_integers(std::int64_t *values, int count) override
+    {
+      MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_INT64_T, MPI_SUM, fix->world);
+    }
     void min(double *values, int count) override { reduce(values, count, MPI_MIN); }
     void max(double *values, int count) override { reduce(values, count, MPI_MAX); }
     void stop_at_lowest(epd::tag_t mine, const std::string &message) override

@@ -161,28 +161,6 @@ void IntegrateFix<HostFix, Api, Styles>::unpack_ghost_rows(int n, int first, con
   }
 }
 
-template <class HostFix, class Api, class Styles>
-int IntegrateFix<HostFix, Api, Styles>::pack_reverse_rows(int n, int first, double *buf) const
-{
-  int m = 0;
-  for (int i = first; i < first + n; i++) {
-    const double *p = comm_flat + (size_t) comm_width * i;
-    for (int c = 0; c < comm_width; c++) buf[m++] = p[c];
-  }
-  return m;
-}
-
-template <class HostFix, class Api, class Styles>
-void IntegrateFix<HostFix, Api, Styles>::unpack_reverse_rows(int n, const int *sendlist,
-                                                             const double *buf)
-{
-  int m = 0;
-  for (int k = 0; k < n; k++) {
-    double *p = comm_flat + (size_t) comm_width * sendlist[k];
-    for (int c = 0; c < comm_width; c++) p[c] += buf[m++];
-  }
-}
-
 /* ----------------------------------------------------------------------------------------------
    output: f_ID = number deposited; f_ID[1..11] (see docs/fix_epd_integrate.rst)
 ------------------------------------------------------------------------------------------------- */

@@ -18,8 +18,8 @@ namespace epd_test {
 class SerialHost : public epd::Host {
  public:
   void forward(double *, int) override {}
-  void reverse_sum(double *, int) override {}
   void sum(double *, int) override {}
+  void sum_integers(std::int64_t *, int) override {}
   void forward_flags(unsigned char *) override {}
   void min(double *, int) override {}
   void max(double *, int) override {}

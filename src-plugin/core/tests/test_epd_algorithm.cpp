@@ -76,6 +76,18 @@ epd::Contact pair_contact(int i, int j, double adhesion)
   return c;
 }
 
+// A pair contact as the integrator holds it: on both atoms, the copy on j mirrored.
+void add_pair_contact(std::vector<epd::Contact> &contacts, const epd::Contact &c)
+{
+  contacts.push_back(c);
+  epd::Contact m = c;
+  m.i = c.j;
+  m.j = c.i;
+  for (int d = 0; d < 3; d++) m.n[d] = -c.n[d], m.na[d] = -c.na[d];
+  m.mirror = true;
+  contacts.push_back(m);
+}
+
 void test_held_doublet()
 {
   const double r1 = 2e-6, r2 = 7e-6, vinf = 6.9e-8, F = 3e-7;
@@ -85,7 +97,7 @@ void test_held_doublet()
   const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
   s.f[0] = {-g1 * vinf, -F, 0.0};
   s.f[1] = {-g2 * vinf, +F, 0.0};
-  s.contacts.push_back(pair_contact(0, 1, F));
+  add_pair_contact(s.contacts, pair_contact(0, 1, F));
   s.solve(1.0);
   check_close("held doublet: v1 = v_inf", s.vout[0][0], -vinf, 1e-12, false);
   check_close("held doublet: v2 = v_inf", s.vout[1][0], -vinf, 1e-12, false);
@@ -100,7 +112,7 @@ void test_held_doublet()
   Scene r({r1, r2});
   r.f[0] = {0.0, -F, 0.0};
   r.f[1] = {0.0, +F, 0.0};
-  r.contacts.push_back(pair_contact(0, 1, F));
+  add_pair_contact(r.contacts, pair_contact(0, 1, F));
   r.solve(10.0);
   const double vmax = std::max({std::fabs(r.vout[0][0]), std::fabs(r.vout[0][1]),
                                 std::fabs(r.vout[1][0]), std::fabs(r.vout[1][1])});
@@ -110,7 +122,7 @@ void test_held_doublet()
   // mean of the free velocities F_i / gamma_i.
   Scene p({r1, r2});
   p.f[0] = {0.0, -1e-14, 0.0};    // pushed into its partner
-  p.contacts.push_back(pair_contact(0, 1, 0.0));
+  add_pair_contact(p.contacts, pair_contact(0, 1, 0.0));
   p.solve(1.0);
   check_close("pushed doublet: common velocity", p.vout[0][1], -1e-14 / (g1 + g2), 1e-12, false);
   check_close("pushed doublet: partner follows", p.vout[1][1], -1e-14 / (g1 + g2), 1e-12, false);
@@ -125,7 +137,7 @@ void test_release_and_capture()
   // Pulled apart harder than the adhesion: the contact releases, both move freely.
   Scene s({r1, r2});
   s.f[0] = {0.0, +2e-12, 0.0};
-  s.contacts.push_back(pair_contact(0, 1, 1e-12));
+  add_pair_contact(s.contacts, pair_contact(0, 1, 1e-12));
   s.solve(1.0);
   check_true("released contact", !s.contacts[0].active);
   check_close("released: v1 = F/gamma1", s.vout[0][1], 2e-12 / g1, 1e-12, false);
@@ -137,7 +149,7 @@ void test_release_and_capture()
   epd::Contact cand = pair_contact(0, 1, 0.0);
   cand.touching = false;
   cand.closing = -5e-9;    // gap 5 nm + hmin: may close by 5 nm this step
-  c.contacts.push_back(cand);
+  add_pair_contact(c.contacts, cand);
   c.solve(1.0);
   check_true("capture: contact activated", c.contacts[0].active);
   check_close("capture: closes exactly to hmin", c.dx[0][1] - c.dx[1][1], -5e-9, 1e-10, false);
@@ -254,7 +266,7 @@ void test_elastic_rebound()
   c.touching = false;
   c.closing = hmin - h0;
   c.restitution = 1.0;
-  p.contacts.push_back(c);
+  add_pair_contact(p.contacts, c);
   p.solve(dt);
   const double rel_free = (-F / g1 - 0.5 * F / g2) * dt;    // change of the gap, unconstrained
   check_close("elastic pair: reflected gap", h0 + p.dx[0][1] - p.dx[1][1],
