@@ -151,21 +151,21 @@ void Integrator::check_finite_step(double dt)
 void Integrator::advance_free(double dt, bool corrector)
 {
   const int nlocal = scene.nlocal;
-  // The corrector pass starts its solve from the predictor's velocities.
-  if (corrector)
-    for (int i = 0; i < nlocal; i++)
-      for (int d = 0; d < 3; d++) vpred[i][d] = vnew[i][d];
+  // The corrector pass starts its solve from the predictor's velocities, still in vnew (the
+  // solver reads its guess before it writes the new velocities there).
   for (int i = 0; i < nlocal; i++) {
-    if (free_flag[i]) steps[i].set_step(dt);
-    for (int d = 0; d < 3; d++) {
-      vnew[i][d] = scene.v[i][d];    // atoms not integrated here keep theirs and do not move
-      disp[i][d] = 0.0;
+    for (int d = 0; d < 3; d++) disp[i][d] = 0.0;
+    if (free_flag[i]) {
+      steps[i].set_step(dt);
+      continue;
     }
+    for (int d = 0; d < 3; d++)
+      vnew[i][d] = scene.v[i][d];    // atoms not integrated here keep theirs and do not move
   }
   solver.tol = settings.cg_tol;
   solver.advance(*host, nlocal, nlocal + scene.nghost, dt, steps, free_flag.data(), scene.v,
                  fext.rows(), couplings, contacts, vnew.rows(), disp.rows(), constrained,
-                 corrector ? vpred.rows() : nullptr);
+                 corrector ? vnew.rows() : nullptr);
   last_cg_iterations = solver.iterations;
   last_cg_residual = solver.residual;
 }

@@ -35,19 +35,31 @@ bool Integrator::resistance_varies() const
 
 void Integrator::grow_scratch()
 {
-  const int nall = scene.nlocal + scene.nghost;
+  // Each array over the atoms that read it (ghosts only for those exchanged), and only when
+  // the run needs it: the step control's with adapt, the midpoint's with a varying resistance,
+  // the random force with Brownian motion.
+  const int nlocal = scene.nlocal, nall = nlocal + scene.nghost;
   if (status.size() < (size_t) nall) status.resize(nall);
-  resistance.resize(6 * (size_t) scene.nlocal);
-  for (Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &vpred, &disp,
-                         &half, &xmid, &fbrown})
-    vec->resize(nall);
+  resistance.resize(6 * (size_t) nlocal);
+  for (Vec3Array *vec : {&fext, &fheld, &fstiff, &vnew}) vec->resize(nlocal);
+  disp.resize(nall);
+  if (settings.adapt) {
+    vterm.resize(nall);
+    vbound.resize(nall);
+    fcapture.resize(nlocal);
+  }
+  if (resistance_varies()) {
+    half.resize(nall);
+    xmid.resize(nall);
+  }
+  if (settings.temperature > 0.0) fbrown.resize(nlocal);
 }
 
 double Integrator::memory_usage() const
 {
   double bytes = (double) status.capacity() + resistance.capacity() * sizeof(double);
-  for (const Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &vpred,
-                               &disp, &half, &xmid, &fbrown})
+  for (const Vec3Array *vec :
+       {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &disp, &half, &xmid, &fbrown})
     bytes += (double) vec->bytes();
   bytes += (double) steps.capacity() * sizeof(ExponentialStep);
   bytes += (double) (couplings.capacity() + lubricated.capacity()) * sizeof(Coupling);
@@ -59,12 +71,15 @@ double Integrator::memory_usage() const
 double Integrator::surface_fpair(int i, int j, double gap, double r, bool with_vdw,
                                  bool with_dl) const
 {
+  with_vdw = with_vdw && laws->vdw_on;
+  with_dl = with_dl && laws->dlayer_on;
+  if (!with_vdw && !with_dl) return 0.0;    // a switched-off force costs no lookup
   const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
   const double ri = scene.radius[i], rj = scene.radius[j];
   double fpair = 0.0;
-  if (with_vdw && laws->vdw_on && law.attracts && law.vdw.acts(ri, rj, gap))
+  if (with_vdw && law.attracts && law.vdw.acts(ri, rj, gap))
     fpair += law.vdw.force_over_r(ri, rj, gap, r);
-  if (with_dl && laws->dlayer_on && law.repels && law.dlayer.acts(ri, rj, gap))
+  if (with_dl && law.repels && law.dlayer.acts(ri, rj, gap))
     fpair += law.dlayer.force_over_r(ri, rj, gap, r);
   return fpair;
 }
@@ -181,10 +196,12 @@ void Integrator::assemble(double **x, bool midpoint)
   add_contacts(x);
 
   steps.resize(nlocal);
+  const bool terminal = settings.adapt;    // terminal velocities serve the step control only
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) {
       const double scale = is_frozen(status[i]) ? 0.0 : 1.0;
-      for (int d = 0; d < 3; d++) vterm[i][d] = scale * scene.v[i][d];
+      if (terminal)
+        for (int d = 0; d < 3; d++) vterm[i][d] = scale * scene.v[i][d];
       continue;
     }
     const double *a = &resistance[6 * (size_t) i];
@@ -193,7 +210,7 @@ void Integrator::assemble(double **x, bool midpoint)
         settings.inertia ? scene.rmass[i] + added_mass(scene.radius[i], field->params.fluid_density)
                          : 0.0;
     steps[i] = ExponentialStep(a3, mass);
-    steps[i].terminal(fheld[i], vterm[i]);
+    if (terminal) steps[i].terminal(fheld[i], vterm[i]);
   }
 }
 
@@ -248,7 +265,11 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
   const bool keep_lubricated = !midpoint && settings.temperature > 0.0;
   lubricated.clear();
   const PairLubrication &lub = laws->lubrication;
-  for (const NearPair &p : near) {
+  // Without lubrication and surface forces no pair adds anything here.
+  const bool any_pair_term = laws->lubrication_on || laws->vdw_on || laws->dlayer_on;
+  const size_t npairs = any_pair_term ? near.size() : 0;
+  for (size_t k = 0; k < npairs; k++) {
+    const NearPair &p = near[k];
     const int i = p.i, j = p.j;
     const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
     if (g.r == 0.0) continue;

@@ -95,16 +95,17 @@ class Integrator {
   // per-atom scratch of the current step (local + ghost)
   std::vector<unsigned char> status;    // AtomState bits, forward-communicated
   std::vector<double> resistance;       // self-resistance A: xx yy zz xy xz yz (local)
-  Vec3Array fext;                       // explicit force + coupling to prescribed/frozen neighbours
-  Vec3Array fheld;          // explicit force with the adhesion of touching contacts cancelled
-  Vec3Array fstiff;         // explicit force whose stiffness the step resolves (no van der Waals)
-  Vec3Array vterm;          // terminal velocity A^-1 force, for the step control
-  Vec3Array vbound;         // velocity the step control follows (captures as if caught)
-  Vec3Array fcapture;       // the capturing attraction on each atom (step control)
-  Vec3Array vnew, vpred;    // the step's new v; the predictor's (a guess)
-  Vec3Array disp;           // the step's displacement
-  Vec3Array half, xmid;     // half the predictor's displacement; the midpoint positions
-  Vec3Array fbrown;         // the step's random force (Brownian), drawn at its start
+  // (local: over local atoms; all: local + ghost; sized by grow_scratch() when the run uses them)
+  Vec3Array fext;          // local: explicit force + coupling to prescribed/frozen neighbours
+  Vec3Array fheld;         // local: explicit force with the adhesion of touching contacts cancelled
+  Vec3Array fstiff;        // local: explicit force whose stiffness the step resolves (no vdW)
+  Vec3Array vterm;         // all, adapt: terminal velocity A^-1 force, for the step control
+  Vec3Array vbound;        // all, adapt: velocity the step control follows (captures as if caught)
+  Vec3Array fcapture;      // local, adapt: the capturing attraction on each atom
+  Vec3Array vnew;          // local: the step's new v (the predictor's: the corrector's guess)
+  Vec3Array disp;          // all: the step's displacement
+  Vec3Array half, xmid;    // all, midpoint pass: half the predictor's displacement; midpoints
+  Vec3Array fbrown;        // local, Brownian: the step's random force, drawn at its start
   std::vector<ExponentialStep> steps;
   std::vector<unsigned char> free_flag;       // per local atom: integrated here
   std::vector<unsigned char> constrained;     // per local atom: moved by a contact this step

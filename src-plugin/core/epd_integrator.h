@@ -96,6 +96,14 @@ struct ExponentialStep {
         relax[k] = 0.0;
         continue;
       }
+      int same = 0;    // an axis of the same resistance (isotropic drag): the same numbers
+      while (same < k && w[same] != w[k]) same++;
+      if (same < k) {
+        onem[k] = onem[same];
+        decay[k] = decay[same];
+        relax[k] = relax[same];
+        continue;
+      }
       const double tau = mass / w[k];
       const double one_minus = -std::expm1(-dt / tau);
       onem[k] = one_minus;

@@ -48,7 +48,8 @@ void Integrator::follow_captures()
   capture_closing.assign(near.size(), 0.0);
   for (int i = 0; i < nlocal; i++) fcapture[i][0] = fcapture[i][1] = fcapture[i][2] = 0.0;
   bool any_capture = false;
-  for (size_t k = 0; k < near.size(); k++) {
+  const bool captures = settings.catch_captures && laws->vdw_on;    // else capturing() is false
+  for (size_t k = 0; k < (captures ? near.size() : 0); k++) {
     const NearPair &p = near[k];
     if (p.touching || lone[p.i]) continue;
     const PairGeometry g = pair_geometry(x[p.i], x[p.j], radius[p.i], radius[p.j]);

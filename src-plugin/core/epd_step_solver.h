@@ -290,21 +290,24 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   sweeps = 0;
   residual = 0.0;
 
-  // Gains of all atoms, ghosts included, for the contact preconditioner J W J^T.
-  gain_.assign(6 * (size_t) nall, 0.0);
-  for (int i = 0; i < nlocal; i++) {
-    if (!is_free[i]) continue;
-    const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-    double col[3][3];
-    for (int d = 0; d < 3; d++) steps[i].apply_gain(e[d], col[d]);
-    double *g = &gain_[6 * i];
-    g[0] = col[0][0], g[1] = col[1][1], g[2] = col[2][2];
-    g[3] = col[0][1], g[4] = col[0][2], g[5] = col[1][2];
-  }
   double ncontact = (double) contacts.size(), ncoupling = (double) couplings.size();
   double counts[2] = {ncontact, ncoupling};
   host.sum(counts, 2);
-  if (counts[0] > 0.0) host.forward(gain_.data(), 6);
+  // Gains of all atoms, ghosts included, for the contact preconditioner J W J^T (no contact on
+  // any rank: not needed).
+  if (counts[0] > 0.0) {
+    gain_.assign(6 * (size_t) nall, 0.0);
+    for (int i = 0; i < nlocal; i++) {
+      if (!is_free[i]) continue;
+      const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+      double col[3][3];
+      for (int d = 0; d < 3; d++) steps[i].apply_gain(e[d], col[d]);
+      double *g = &gain_[6 * i];
+      g[0] = col[0][0], g[1] = col[1][1], g[2] = col[2][2];
+      g[3] = col[0][1], g[4] = col[0][2], g[5] = col[1][2];
+    }
+    host.forward(gain_.data(), 6);
+  }
   auto jwj = [&](int atom, const double n[3]) {
     const double *g = &gain_[6 * atom];
     return n[0] * (g[0] * n[0] + g[3] * n[1] + g[4] * n[2]) +
@@ -312,10 +315,12 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
            n[2] * (g[4] * n[0] + g[5] * n[1] + g[2] * n[2]);
   };
 
-  member_.assign(nall, 0.0);
-  geff_.assign(3 * (size_t) nall, 0.0);
-  vel_.assign(3 * (size_t) nall, 0.0);
-  disp_.assign(3 * (size_t) nall, 0.0);
+  // Every entry that is read is written first (member_ and geff_ per sweep, vel_ and disp_ of
+  // the free atoms and their ghosts): sized, not cleared.
+  member_.resize(nall);
+  geff_.resize(3 * (size_t) nall);
+  vel_.resize(3 * (size_t) nall);
+  disp_.resize(3 * (size_t) nall);
   for (auto *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_}) resize(*k);
   precond_.assign(contacts.size(), 0.0);
   for (size_t k = 0; k < contacts.size(); k++) {
@@ -376,12 +381,12 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     std::fill(in_system_.begin(), in_system_.end(), 0);
     for (int i : system_) in_system_[i] = 1;
     for (int i = 0; i < nlocal; i++) {
-      if (!is_free[i]) continue;
+      if (!is_free[i] || !in_system_[i]) continue;    // the others: the exponential step below
       double ev[3], wg[3], winv_ev[3];
       steps[i].apply_decay(v0[i], ev);
       steps[i].apply_gain(&geff_[3 * i], wg);
       steps[i].apply_inverse_gain(ev, winv_ev);
-      const bool warm = in_system_[i] && (solved_[i] || guess);
+      const bool warm = solved_[i] || guess;
       for (int d = 0; d < 3; d++) {
         if (!warm)
           x_.v[3 * i + d] = ev[d] + wg[d];
