@@ -129,6 +129,12 @@ void Integrator::check_finite_step(double dt)
   for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i]) || (bad_tag != 0 && scene.tag[i] >= bad_tag)) continue;
     const double *a = &resistance[6 * (size_t) i];
+    // 0 x a finite number is 0, 0 x inf or NaN is NaN: one test for the atom's 15 numbers
+    double probe = 0.0;
+    for (int d = 0; d < 3; d++)
+      probe += 0.0 * scene.f[i][d] + 0.0 * scene.v[i][d] + 0.0 * disp[i][d] + 0.0 * a[d] +
+               0.0 * a[3 + d];
+    if (probe == 0.0) continue;
     const char *term = !all_finite(scene.f[i], 3)   ? "force (pair styles and fixes)"
                        : !all_finite(a, 6)          ? "resistance"
                        : !all_finite(scene.v[i], 3) ? "velocity"

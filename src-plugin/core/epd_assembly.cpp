@@ -12,8 +12,17 @@ void Vec3Array::resize(int n)
 {
   if ((size_t) n * 3 <= data_.size()) return;
   data_.resize((size_t) n * 3);
-  rows_.resize(n);
-  for (int i = 0; i < n; i++) rows_[i] = &data_[3 * (size_t) i];
+  rows_.clear();    // made again by rows()
+}
+
+double **Vec3Array::rows()
+{
+  const size_t n = data_.size() / 3;
+  if (rows_.size() != n) {
+    rows_.resize(n);
+    for (size_t i = 0; i < n; i++) rows_[i] = &data_[3 * i];
+  }
+  return rows_.data();
 }
 
 void Integrator::bind(const SceneView &view, const AtomRecords &records,
@@ -41,9 +50,10 @@ void Integrator::grow_scratch()
   const int nlocal = scene.nlocal, nall = nlocal + scene.nghost;
   if (status.size() < (size_t) nall) status.resize(nall);
   resistance.resize(6 * (size_t) nlocal);
-  for (Vec3Array *vec : {&fext, &fheld, &fstiff, &vnew}) vec->resize(nlocal);
+  for (Vec3Array *vec : {&fext, &fstiff, &vnew}) vec->resize(nlocal);
   disp.resize(nall);
   if (settings.adapt) {
+    fheld.resize(nlocal);
     vterm.resize(nall);
     vbound.resize(nall);
     fcapture.resize(nlocal);
@@ -65,7 +75,11 @@ double Integrator::memory_usage() const
   bytes += (double) (couplings.capacity() + lubricated.capacity()) * sizeof(Coupling);
   bytes += (double) contacts.capacity() * sizeof(Contact);
   bytes += (double) near.capacity() * sizeof(NearPair);
-  return bytes;
+  bytes += (double) (capture_closing.capacity() + held_shift.capacity()) * sizeof(double);
+  bytes += (double) (free_flag.capacity() + constrained.capacity() + held.capacity() +
+                     on_deposit.capacity() + lone.capacity());
+  bytes += (double) (near_first.capacity() + near_count.capacity()) * sizeof(int);
+  return bytes + solver.memory_usage();
 }
 
 double Integrator::surface_fpair(int i, int j, double gap, double r, bool with_vdw,
@@ -191,9 +205,12 @@ void Integrator::assemble(double **x, bool midpoint)
   add_self_resistances(x);
   if (midpoint && (laws->vdw_on || laws->dlayer_on)) add_midpoint_surface_forces(x);
   for (int i = 0; i < nlocal; i++)
-    for (int d = 0; d < 3; d++) fheld[i][d] = fstiff[i][d] = fext[i][d];
-  add_pair_resistances(x, midpoint);
-  add_contacts(x);
+    for (int d = 0; d < 3; d++) fstiff[i][d] = fext[i][d];
+  if (settings.adapt)    // fheld: the force of the terminal velocities (step control)
+    for (int i = 0; i < nlocal; i++)
+      for (int d = 0; d < 3; d++) fheld[i][d] = fext[i][d];
+  add_pair_terms(x, midpoint);
+  add_wall_contacts();
 
   steps.resize(nlocal);
   const bool terminal = settings.adapt;    // terminal velocities serve the step control only
@@ -255,21 +272,22 @@ void Integrator::add_midpoint_surface_forces(double **x)
   }
 }
 
-// Pair lubrication: resistances, couplings of two free atoms, the drag of partners of known
-// velocity; the adhesion of touching pairs cancelled in fheld, van der Waals left out of fstiff.
-void Integrator::add_pair_resistances(double **x, bool midpoint)
+// One pass over the near pairs: pair lubrication (resistances, couplings of two free atoms, the
+// drag of partners of known velocity; the adhesion of touching pairs cancelled in fheld, van der
+// Waals left out of fstiff) and the pair contacts (epd_contacts.cpp).
+void Integrator::add_pair_terms(double **x, bool midpoint)
 {
   const double *radius = scene.radius;
   couplings.clear();
+  contacts.clear();
   // The pairs of the Brownian forces, at the step's start (with Brownian motion only).
   const bool keep_lubricated = !midpoint && settings.temperature > 0.0;
   lubricated.clear();
   const PairLubrication &lub = laws->lubrication;
-  // Without lubrication and surface forces no pair adds anything here.
+  const bool terminal = settings.adapt;    // fheld serves the step control only
+  // Without lubrication and surface forces a pair adds only its contact.
   const bool any_pair_term = laws->lubrication_on || laws->vdw_on || laws->dlayer_on;
-  const size_t npairs = any_pair_term ? near.size() : 0;
-  for (size_t k = 0; k < npairs; k++) {
-    const NearPair &p = near[k];
+  for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
     const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
     if (g.r == 0.0) continue;
@@ -279,10 +297,13 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
     // taken at the midpoint and its capture resolved by the gap bound, so it is left out of the
     // stiffness estimate; the double layer (an opening pair has no gap bound) stays in it.
     const double fvdw = surface_fpair(i, j, gap, r, true, false);
-    const double fsurf = p.touching ? fvdw + surface_fpair(i, j, gap, r, false, true) : 0.0;
-    for (int d = 0; d < 3; d++) {
-      fheld[i][d] -= fsurf * del[d];
-      fstiff[i][d] -= fvdw * del[d];
+    const double fnet = fvdw + surface_fpair(i, j, gap, r, false, true);
+    add_pair_contact(p, x, r, fnet);
+    if (!any_pair_term) continue;
+    for (int d = 0; d < 3; d++) fstiff[i][d] -= fvdw * del[d];
+    if (terminal) {
+      const double fsurf = p.touching ? fnet : 0.0;
+      for (int d = 0; d < 3; d++) fheld[i][d] -= fsurf * del[d];
     }
     if (p.touching) continue;
     if (!laws->lubrication_on || !laws->at(scene.type[i], scene.type[j]).lubricated) continue;
@@ -304,7 +325,7 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
       const double vn = n[0] * vj[0] + n[1] * vj[1] + n[2] * vj[2];
       for (int d = 0; d < 3; d++) {
         fext[i][d] += beta * vn * n[d];
-        fheld[i][d] += beta * vn * n[d];
+        if (terminal) fheld[i][d] += beta * vn * n[d];
         fstiff[i][d] += beta * vn * n[d];
       }
     }

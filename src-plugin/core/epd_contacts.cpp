@@ -42,9 +42,10 @@ bool Integrator::contact_holds(int i, int j, double gap) const
    a held pair never overlaps, and its gap errs by |d - d_predicted|^2 / (2r) only.
 ------------------------------------------------------------------------------------------------- */
 
-void Integrator::add_contacts(double **x)
+// The contact of near pair p at the assembly positions x (r: its centre distance there, fnet the
+// net surface force fpair there), if its partner can hold one; a pair of two free atoms once.
+void Integrator::add_pair_contact(const NearPair &p, double **x, double r, double fnet)
 {
-  contacts.clear();
   double **x0 = scene.x;
   const double *radius = scene.radius;
   const double hmin = settings.deposit_gap;
@@ -53,46 +54,52 @@ void Integrator::add_contacts(double **x)
   const bool freeze = settings.freeze;
   // Brownian particles reflect off contacts that do not adhere (see epd::Contact).
   const bool brownian = settings.temperature > 0.0;
-  for (const NearPair &p : near) {
-    const int i = p.i, j = p.j;
-    const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
-    if (!contact_partner(i, j) && !deposit) continue;
-    const bool pair = is_free(status[j]);
-    if (pair && scene.tag[i] >= scene.tag[j]) continue;
-    // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
-    // predicted for the end of the step (2 r - r0).
-    double del0[3], del[3], end[3];
-    for (int d = 0; d < 3; d++) {
-      del0[d] = x0[i][d] - x0[j][d];
-      del[d] = x[i][d] - x[j][d];
-      end[d] = 2.0 * del[d] - del0[d];
-    }
-    const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-    const double rend = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
-    if (r == 0.0 || rend == 0.0) continue;
-    Contact c;
-    c.i = i;
-    c.j = j;
-    c.kind = pair ? ContactKind::Pair : ContactKind::Fixed;
-    for (int d = 0; d < 3; d++) {
-      c.n[d] = end[d] / rend;
-      c.na[d] = del[d] / r;
-    }
-    // A pair that starts closer than hmin (overlapping) is kept from closing, not pushed apart.
-    const double gap0 = surface_gap(sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]),
-                                    radius[i], radius[j]);
-    const double hold = radius[i] + radius[j] + std::min(gap0, hmin);
-    c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
-    if (!pair)
-      c.partner_vn = c.n[0] * scene.v[j][0] + c.n[1] * scene.v[j][1] + c.n[2] * scene.v[j][2];
-    c.touching = p.touching;
-    c.if_held = deposit;
-    const double gap = surface_gap(r, radius[i], radius[j]);
-    // the net attraction (negative: a double-layer repulsion that the contact must overcome)
-    c.adhesion = -surface_fpair(i, j, gap, r, true, true) * r;
-    c.restitution = (brownian && !(c.adhesion > 0.0) && !c.if_held) ? 1.0 : 0.0;
-    contacts.push_back(c);
+  const int i = p.i, j = p.j;
+  const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
+  if (!contact_partner(i, j) && !deposit) return;
+  const bool pair = is_free(status[j]);
+  if (pair && scene.tag[i] >= scene.tag[j]) return;
+  // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
+  // predicted for the end of the step (2 r - r0).
+  double del0[3], del[3], end[3];
+  for (int d = 0; d < 3; d++) {
+    del0[d] = x0[i][d] - x0[j][d];
+    del[d] = x[i][d] - x[j][d];
+    end[d] = 2.0 * del[d] - del0[d];
   }
+  const double rend = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
+  if (r == 0.0 || rend == 0.0) return;
+  Contact c;
+  c.i = i;
+  c.j = j;
+  c.kind = pair ? ContactKind::Pair : ContactKind::Fixed;
+  for (int d = 0; d < 3; d++) {
+    c.n[d] = end[d] / rend;
+    c.na[d] = del[d] / r;
+  }
+  // A pair that starts closer than hmin (overlapping) is kept from closing, not pushed apart.
+  const double gap0 = surface_gap(sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]),
+                                  radius[i], radius[j]);
+  const double hold = radius[i] + radius[j] + std::min(gap0, hmin);
+  c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
+  if (!pair)
+    c.partner_vn = c.n[0] * scene.v[j][0] + c.n[1] * scene.v[j][1] + c.n[2] * scene.v[j][2];
+  c.touching = p.touching;
+  c.if_held = deposit;
+  // the net attraction (negative: a double-layer repulsion that the contact must overcome)
+  c.adhesion = -fnet * r;
+  c.restitution = (brownian && !(c.adhesion > 0.0) && !c.if_held) ? 1.0 : 0.0;
+  contacts.push_back(c);
+}
+
+// The electrode contacts of the step (deposit contact), after those of the pairs.
+void Integrator::add_wall_contacts()
+{
+  double **x0 = scene.x;
+  const double *radius = scene.radius;
+  const double hmin = settings.deposit_gap;
+  const bool freeze = settings.freeze;
+  const bool brownian = settings.temperature > 0.0;
   for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const Electrode &w : field->walls) {

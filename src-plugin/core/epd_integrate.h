@@ -35,14 +35,17 @@ enum LimitKind {
 };
 
 // Per-atom 3-vectors over local + ghost atoms, contiguous (forward-communicable as one array)
-// with row pointers for the double** interfaces.
+// with row pointers for the double** interfaces, made when first asked for.
 class Vec3Array {
  public:
   void resize(int n);
-  double **rows() { return rows_.data(); }
+  double **rows();
   double *flat() { return data_.data(); }
-  double *operator[](int i) { return rows_[i]; }
-  size_t bytes() const { return data_.capacity() * sizeof(double); }
+  double *operator[](int i) { return &data_[3 * (size_t) i]; }
+  size_t bytes() const
+  {
+    return data_.capacity() * sizeof(double) + rows_.capacity() * sizeof(double *);
+  }
 
  private:
   std::vector<double> data_;
@@ -97,7 +100,7 @@ class Integrator {
   std::vector<double> resistance;       // self-resistance A: xx yy zz xy xz yz (local)
   // (local: over local atoms; all: local + ghost; sized by grow_scratch() when the run uses them)
   Vec3Array fext;          // local: explicit force + coupling to prescribed/frozen neighbours
-  Vec3Array fheld;         // local: explicit force with the adhesion of touching contacts cancelled
+  Vec3Array fheld;         // local, adapt: explicit force with the held adhesion cancelled
   Vec3Array fstiff;        // local: explicit force whose stiffness the step resolves (no vdW)
   Vec3Array vterm;         // all, adapt: terminal velocity A^-1 force, for the step control
   Vec3Array vbound;        // all, adapt: velocity the step control follows (captures as if caught)
@@ -149,8 +152,9 @@ class Integrator {
   void assemble(double **x, bool midpoint);
   void add_self_resistances(double **x);
   void add_midpoint_surface_forces(double **x);
-  void add_pair_resistances(double **x, bool midpoint);
-  void add_contacts(double **x);
+  void add_pair_terms(double **x, bool midpoint);
+  void add_pair_contact(const NearPair &p, double **x, double r, double fnet);
+  void add_wall_contacts();
   bool contact_partner(int i, int j) const;
   bool contact_holds(int i, int j, double gap) const;
   bool capturing(int i, int j, double gap, double closing) const;

@@ -57,15 +57,15 @@ enum class ContactKind : unsigned char {
 struct Contact {
   int i = -1, j = -1;    // i: local free atom; j: partner atom, -1 for a wall
   ContactKind kind = ContactKind::Pair;
+  bool touching = false;    // held at the start of the step: starts active
+  bool if_held = false;     // becomes active only for an atom held by another contact
+  bool active = false;
   double n[3] = {0.0, 0.0, 0.0};     // constraint direction: unit normal from the partner to i
   double na[3] = {0.0, 0.0, 0.0};    // direction of the adhesion force's cancellation on i
   double closing = 0.0;       // normal displacement n.(dx_i - dx_j) that brings the gap to hmin (m)
   double partner_vn = 0.0;    // Fixed: normal velocity n.v_j of the partner (m/s)
   double adhesion = 0.0;      // attraction (N) already in the explicit forces along -n
-  bool touching = false;      // held at the start of the step: starts active
-  bool if_held = false;       // becomes active only for an atom held by another contact
-  bool active = false;
-  double lambda = 0.0;    // net normal force on i along n (N), >= -adhesion while active
+  double lambda = 0.0;        // net normal force on i along n (N), >= -adhesion while active
   // Restitution of the contact's impulse: 0 stops at hmin (Moreau-Jean); 1 reflects the overshoot
   // (an elastic wall for Brownian particles without adhesion: stopping there would leave a
   // spurious density at hmin, where the mobility is least and the noise cannot carry it off).
@@ -85,6 +85,8 @@ class StepSolver {
   double residual = 0.0;    // relative residual of the last solve
   double nactive = 0.0;     // active contacts (global)
   double nsystem = 0.0;     // atoms in the coupled system (global)
+
+  double memory_usage() const;    // bytes of its per-atom and per-contact arrays
 
   // New velocities and displacements over dt of the local free atoms (is_free[i]), from their
   // start velocities v0 and explicit forces fext; steps[i] prepared for dt (set_step). Atoms
@@ -120,7 +122,7 @@ class StepSolver {
   };
   KVec x_, b_, r1_, r2_, y_, w_, w1_, w2_, vk_;
 
-  void resize(KVec &k) const;
+  void resize(KVec &k, int natoms) const;
   void apply(SolverHost &host, KVec &in, KVec &out);
   void precondition(const KVec &in, KVec &out) const;
   double dot(SolverHost &host, const KVec &a, const KVec &b) const;
@@ -130,10 +132,22 @@ class StepSolver {
 
 // ------------------------------------------------------------------------------------------------
 
-inline void StepSolver::resize(KVec &k) const
+inline void StepSolver::resize(KVec &k, int natoms) const
 {
-  k.v.resize(3 * (size_t) nall_);
+  k.v.resize(3 * (size_t) natoms);
   k.l.resize(contacts_->size());
+}
+
+inline double StepSolver::memory_usage() const
+{
+  double bytes =
+      (double) (system_.capacity() + active_.capacity() + rebounded_.capacity()) * sizeof(int);
+  bytes += (double) (in_system_.capacity() + solved_.capacity());
+  for (const std::vector<double> *a : {&gain_, &precond_, &member_, &geff_, &vel_, &disp_})
+    bytes += (double) a->capacity() * sizeof(double);
+  for (const KVec *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_})
+    bytes += (double) (k->v.capacity() + k->l.capacity()) * sizeof(double);
+  return bytes;
 }
 
 inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) const
@@ -321,7 +335,10 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   geff_.resize(3 * (size_t) nall);
   vel_.resize(3 * (size_t) nall);
   disp_.resize(3 * (size_t) nall);
-  for (auto *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_}) resize(*k);
+  // Ghost entries where they are exchanged: the operands of apply() (x_, vk_), its result y_ and
+  // the residuals that take turns with it (r1_, r2_); the others over the local atoms.
+  for (auto *k : {&x_, &r1_, &r2_, &y_, &vk_}) resize(*k, nall);
+  for (auto *k : {&b_, &w_, &w1_, &w2_}) resize(*k, nlocal);
   precond_.assign(contacts.size(), 0.0);
   for (size_t k = 0; k < contacts.size(); k++) {
     Contact &c = contacts[k];

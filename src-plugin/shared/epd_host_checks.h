@@ -273,6 +273,7 @@ void apply_field_to_group(LMP *lmp, const epd::FieldTerms &terms, int groupbit,
     const double radius = atom->radius[i], mass = atom->rmass[i];
     const epd::FieldAtomResult result =
         epd::apply_field_terms(terms, atom->x[i], v, f, radius, mass, sums);
+    if (result.defect == epd::ParticleDefect::None && !result.non_finite) continue;
     if (bad_tag != 0 && atom->tag[i] >= bad_tag) continue;
     const std::string message =
         field_atom_error(style, atom->tag[i], lmp->update->ntimestep, result, radius, mass, v, f);
