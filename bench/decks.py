@@ -212,5 +212,6 @@ def deck(case: str, geo: dict, multi: bool, nsteps: int) -> str:
         raise ValueError(case)
     if case == "gran":    # the pair-only cases (a)-(c) move nothing: forces only
         out.append("fix nve all nve/sphere")
-    out += [f"thermo {nsteps}", "timer full", f"run {nsteps}"]
+    # `run 0` after the timed run: its setup reports the memory that run allocated (bench/run.py)
+    out += [f"thermo {nsteps}", "timer full", f"run {nsteps}", "run 0"]
     return "\n".join(out) + "\n"

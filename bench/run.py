@@ -40,13 +40,16 @@ SECTIONS = ("Pair", "Neigh", "Comm", "Output", "Modify", "Other")
 def parse_log(text: str) -> dict:
     """Loop time, CPU use, timer breakdown, neighbours, ghosts and memory of the last run."""
     out: dict = {}
-    loops = re.findall(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms",
-                       text, re.M)
+    # The timed run is the last one of more than 0 steps (a deck ends with `run 0`, whose setup
+    # reports the memory allocated by the timed run: the integrator's solver arrays included).
+    loops = [m for m in re.finditer(
+        r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", text, re.M)
+        if int(m.group(3)) > 0]
     if not loops:
         return out
-    loop, nprocs, steps, natoms = loops[-1]
+    loop, nprocs, steps, natoms = loops[-1].groups()
     out.update(loop=float(loop), nprocs=int(nprocs), steps=int(steps), natoms=int(natoms))
-    tail = text[text.rfind("Loop time of"):]
+    tail = text[loops[-1].start():]
     cpu = re.search(r"^(\S+)% CPU use", tail, re.M)
     out["cpu_pct"] = float(cpu.group(1)) if cpu else 100.0
     for name in SECTIONS:
@@ -63,7 +66,8 @@ def parse_log(text: str) -> dict:
     out["builds"] = int(m.group(1)) if m else 0
     mem = re.findall(r"Per MPI rank memory allocation \(min/avg/max\) = \S+ \| (\S+) \| \S+ Mbytes",
                      text)
-    out["mem_mb"] = float(mem[-1]) if mem else math.nan
+    out["mem_mb"] = float(mem[-1]) if mem else math.nan          # after the timed run (peak)
+    out["mem_setup_mb"] = float(mem[0]) if mem else math.nan     # at its setup
     return out
 
 
@@ -139,6 +143,8 @@ def derive(rows: list[dict]) -> None:
         r["atom_steps_per_s_core"] = atom_steps / core_s
         r["wall_atom_steps_per_s"] = atom_steps / r["loop"]
         r["mem_bytes_per_atom"] = r["mem_mb"] * 2 ** 20 * r["ranks"] / r["natoms"]
+        r["mem_setup_bytes_per_atom"] = (r.get("mem_setup_mb", math.nan) * 2 ** 20 * r["ranks"]
+                                         / r["natoms"])
         r["comm_us_per_step"] = 1e6 * r.get("t_Comm", math.nan) / r["steps"]
         lj = by.get((r["scene"], "lj", r["ranks"]))
         r["x_lj"] = r["us_per_atom_step"] / lj["us_per_atom_step"] if lj else math.nan
@@ -150,7 +156,7 @@ def derive(rows: list[dict]) -> None:
 COLUMNS = ["scene", "family", "phi", "natoms", "case", "ranks", "steps", "loop", "cpu_pct",
            "loop_cpu", "atom_steps_per_s_core", "us_per_atom_step", "x_lj", "neighs", "nghost",
            "builds", "pct_Pair", "pct_Neigh", "pct_Comm", "pct_Modify", "comm_us_per_step",
-           "mem_mb", "mem_bytes_per_atom", "rss_mb", "parallel_eff"]
+           "mem_mb", "mem_bytes_per_atom", "mem_setup_bytes_per_atom", "rss_mb", "parallel_eff"]
 
 
 def targets(rows: list[dict]) -> list[tuple[str, str, str, str]]:
@@ -202,6 +208,10 @@ def targets(rows: list[dict]) -> list[tuple[str, str, str, str]]:
           [(r["mem_bytes_per_atom"] / by[(r["scene"], "gran", r["ranks"])]["mem_bytes_per_atom"],
             r["scene"]) for r in one if r["case"] == "full" and (r["scene"], "gran", 1) in by],
           2.0)
+    worst("memory per particle at setup (full) <= 2x granular alone (before the solver's arrays)",
+          [(r["mem_setup_bytes_per_atom"]
+            / by[(r["scene"], "gran", r["ranks"])]["mem_setup_bytes_per_atom"], r["scene"])
+           for r in one if r["case"] == "full" and (r["scene"], "gran", 1) in by], 2.0)
     return out
 
 
@@ -223,7 +233,9 @@ def write_tables(best: dict, deps: list[dict], cmd: str, started: str, elapsed: 
         "`atom-steps/s/core` use the CPU time of the loop (Loop time x CPU use, times the "
         "ranks), since the host is shared; `wall` is the Loop time. `x lj` = us/atom-step over "
         "that of lj/cut on the same scene and ranks (same pairs). Memory = LAMMPS's per-rank "
-        "allocation (x ranks / N); RSS = /usr/bin/time max RSS of the largest process. "
+        "allocation (x ranks / N) reported by a `run 0` after the timed run (so it includes "
+        "what the run allocated: the integrator's solver arrays), `setup B/atom` the same at "
+        "the timed run's setup; RSS = /usr/bin/time max RSS of the largest process. "
         "Comm = the Comm row of the timer breakdown. Parallel efficiency = wall(1 rank) / (2 wall(2 "
         "ranks)): on a shared 2-core host two ranks compete with other jobs, so it is a lower "
         "bound.", "",
@@ -234,8 +246,8 @@ def write_tables(best: dict, deps: list[dict], cmd: str, started: str, elapsed: 
     lines += ["", "## All runs", "",
               "| scene | case | ranks | steps | wall s | CPU % | atom-steps/s/core | us/atom-step "
               "| x lj | neighs/atom | ghosts/rank | Pair % | Neigh % | Comm % | Modify % "
-              "| Comm us/step | MB/rank | bytes/atom | RSS MB | par. eff. |",
-              "|" + "---|" * 20]
+              "| Comm us/step | MB/rank | bytes/atom | setup B/atom | RSS MB | par. eff. |",
+              "|" + "---|" * 21]
     for r in rows:
         eff = fmt(r["parallel_eff"], 2)
         lines.append(
@@ -245,7 +257,8 @@ def write_tables(best: dict, deps: list[dict], cmd: str, started: str, elapsed: 
             f"| {fmt(r['nghost'])} | {fmt(r.get('pct_Pair'))} | {fmt(r.get('pct_Neigh'))} "
             f"| {fmt(r.get('pct_Comm'))} | {fmt(r.get('pct_Modify'))} "
             f"| {fmt(r['comm_us_per_step'])} | {fmt(r['mem_mb'])} "
-            f"| {fmt(r['mem_bytes_per_atom'])} | {fmt(r['rss_mb'])} | {eff} |")
+            f"| {fmt(r['mem_bytes_per_atom'])} | {fmt(r['mem_setup_bytes_per_atom'])} "
+            f"| {fmt(r['rss_mb'])} | {eff} |")
     if deps:
         lines += ["", "## Time to full deposition (1 rank, shipped decks, adaptive step)", "",
                   "| deck | exit | steps | simulated s | deposited | loop s (wall) | CPU % |",

@@ -82,12 +82,9 @@ double Integrator::memory_usage() const
   return bytes + solver.memory_usage();
 }
 
-double Integrator::surface_fpair(int i, int j, double gap, double r, bool with_vdw,
-                                 bool with_dl) const
+double Integrator::surface_fpair_of(int i, int j, double gap, double r, bool with_vdw,
+                                    bool with_dl) const
 {
-  with_vdw = with_vdw && laws->vdw_on;
-  with_dl = with_dl && laws->dlayer_on;
-  if (!with_vdw && !with_dl) return 0.0;    // a switched-off force costs no lookup
   const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
   const double ri = scene.radius[i], rj = scene.radius[j];
   double fpair = 0.0;
@@ -285,9 +282,11 @@ void Integrator::add_pair_terms(double **x, bool midpoint)
   lubricated.clear();
   const PairLubrication &lub = laws->lubrication;
   const bool terminal = settings.adapt;    // fheld serves the step control only
-  // Without lubrication and surface forces a pair adds only its contact.
+  // Without lubrication and surface forces a pair adds only its contact: add_pair_contacts().
   const bool any_pair_term = laws->lubrication_on || laws->vdw_on || laws->dlayer_on;
-  for (const NearPair &p : near) {
+  if (!any_pair_term) add_pair_contacts(x);
+  for (size_t k = 0; k < (any_pair_term ? near.size() : 0); k++) {
+    const NearPair &p = near[k];
     const int i = p.i, j = p.j;
     const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
     if (g.r == 0.0) continue;
@@ -299,7 +298,6 @@ void Integrator::add_pair_terms(double **x, bool midpoint)
     const double fvdw = surface_fpair(i, j, gap, r, true, false);
     const double fnet = fvdw + surface_fpair(i, j, gap, r, false, true);
     add_pair_contact(p, x, r, fnet);
-    if (!any_pair_term) continue;
     for (int d = 0; d < 3; d++) fstiff[i][d] -= fvdw * del[d];
     if (terminal) {
       const double fsurf = p.touching ? fnet : 0.0;

@@ -92,6 +92,18 @@ void Integrator::add_pair_contact(const NearPair &p, double **x, double r, doubl
   contacts.push_back(c);
 }
 
+// The pair contacts alone, at the assembly positions x (no lubrication and no surface force: the
+// other pair terms of add_pair_terms() are absent).
+void Integrator::add_pair_contacts(double **x)
+{
+  for (const NearPair &p : near) {
+    const int i = p.i, j = p.j;
+    const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+    const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+    if (r > 0.0) add_pair_contact(p, x, r, 0.0);
+  }
+}
+
 // The electrode contacts of the step (deposit contact), after those of the pairs.
 void Integrator::add_wall_contacts()
 {

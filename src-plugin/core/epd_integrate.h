@@ -154,12 +154,20 @@ class Integrator {
   void add_midpoint_surface_forces(double **x);
   void add_pair_terms(double **x, bool midpoint);
   void add_pair_contact(const NearPair &p, double **x, double r, double fnet);
+  void add_pair_contacts(double **x);
   void add_wall_contacts();
   bool contact_partner(int i, int j) const;
   bool contact_holds(int i, int j, double gap) const;
   bool capturing(int i, int j, double gap, double closing) const;
   // fpair (F_i = fpair del) of the van der Waals and/or double-layer force of a pair.
-  double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const;
+  // A switched-off force costs no call and no lookup.
+  double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const
+  {
+    with_vdw = with_vdw && laws->vdw_on;
+    with_dl = with_dl && laws->dlayer_on;
+    return (with_vdw || with_dl) ? surface_fpair_of(i, j, gap, r, with_vdw, with_dl) : 0.0;
+  }
+  double surface_fpair_of(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const;
   // step control (epd_step_control.cpp)
   double step_limit(bool at_run_start);
   void follow_captures();
