@@ -129,6 +129,12 @@ void Integrator::check_finite_step(double dt)
   for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i]) || (bad_tag != 0 && scene.tag[i] >= bad_tag)) continue;
     const double *a = &resistance[6 * (size_t) i];
+    // 0 x a finite number is 0, 0 x inf or NaN is NaN: one test for the atom's 15 numbers
+    double probe = 0.0;
+    for (int d = 0; d < 3; d++)
+      probe += 0.0 * scene.f[i][d] + 0.0 * scene.v[i][d] + 0.0 * disp[i][d] + 0.0 * a[d] +
+               0.0 * a[3 + d];
+    if (probe == 0.0) continue;
     const char *term = !all_finite(scene.f[i], 3)   ? "force (pair styles and fixes)"
                        : !all_finite(a, 6)          ? "resistance"
                        : !all_finite(scene.v[i], 3) ? "velocity"
@@ -151,22 +157,22 @@ void Integrator::check_finite_step(double dt)
 void Integrator::advance_free(double dt, bool corrector)
 {
   const int nlocal = scene.nlocal;
-  // The corrector pass starts its solve from the predictor's velocities.
-  if (corrector)
-    for (int i = 0; i < nlocal; i++)
-      for (int d = 0; d < 3; d++) vpred[i][d] = vnew[i][d];
+  // The corrector pass starts its solve from the predictor's velocities, still in vnew (the
+  // solver reads its guess before it writes the new velocities there).
   for (int i = 0; i < nlocal; i++) {
-    if (free_flag[i]) steps[i].set_step(dt);
-    for (int d = 0; d < 3; d++) {
-      vnew[i][d] = scene.v[i][d];    // atoms not integrated here keep theirs and do not move
-      disp[i][d] = 0.0;
+    for (int d = 0; d < 3; d++) disp[i][d] = 0.0;
+    if (free_flag[i]) {
+      steps[i].set_step(dt);
+      continue;
     }
+    for (int d = 0; d < 3; d++)
+      vnew[i][d] = scene.v[i][d];    // atoms not integrated here keep theirs and do not move
   }
   solver.tol = settings.cg_tol;
   solver.reproducible = settings.reproducible;
   solver.advance(*host, nlocal, nlocal + scene.nghost, dt, steps, free_flag.data(), scene.v,
                  fext.rows(), couplings, contacts, vnew.rows(), disp.rows(), constrained,
-                 corrector ? vpred.rows() : nullptr);
+                 corrector ? vnew.rows() : nullptr);
   last_cg_iterations = solver.iterations;
   last_cg_residual = solver.residual;
 }

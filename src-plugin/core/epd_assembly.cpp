@@ -12,8 +12,17 @@ void Vec3Array::resize(int n)
 {
   if ((size_t) n * 3 <= data_.size()) return;
   data_.resize((size_t) n * 3);
-  rows_.resize(n);
-  for (int i = 0; i < n; i++) rows_[i] = &data_[3 * (size_t) i];
+  rows_.clear();    // made again by rows()
+}
+
+double **Vec3Array::rows()
+{
+  const size_t n = data_.size() / 3;
+  if (rows_.size() != n) {
+    rows_.resize(n);
+    for (size_t i = 0; i < n; i++) rows_[i] = &data_[3 * i];
+  }
+  return rows_.data();
 }
 
 void Integrator::bind(const SceneView &view, const AtomRecords &records,
@@ -35,36 +44,54 @@ bool Integrator::resistance_varies() const
 
 void Integrator::grow_scratch()
 {
-  const int nall = scene.nlocal + scene.nghost;
+  // Each array over the atoms that read it (ghosts only for those exchanged), and only when
+  // the run needs it: the step control's with adapt, the midpoint's with a varying resistance,
+  // the random force with Brownian motion.
+  const int nlocal = scene.nlocal, nall = nlocal + scene.nghost;
   if (status.size() < (size_t) nall) status.resize(nall);
-  resistance.resize(6 * (size_t) scene.nlocal);
-  for (Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &vpred, &disp,
-                         &half, &xmid, &xowner, &fbrown})
-    vec->resize(nall);
+  resistance.resize(6 * (size_t) nlocal);
+  for (Vec3Array *vec : {&fext, &fstiff, &vnew}) vec->resize(nlocal);
+  disp.resize(nall);
+  xowner.resize(nall);
+  if (settings.adapt) {
+    fheld.resize(nlocal);
+    vterm.resize(nall);
+    vbound.resize(nall);
+    fcapture.resize(nlocal);
+  }
+  if (resistance_varies()) {
+    half.resize(nall);
+    xmid.resize(nall);
+  }
+  if (settings.temperature > 0.0) fbrown.resize(nlocal);
 }
 
 double Integrator::memory_usage() const
 {
   double bytes = (double) status.capacity() + resistance.capacity() * sizeof(double);
-  for (const Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &vpred,
-                               &disp, &half, &xmid, &xowner, &fbrown})
+  for (const Vec3Array *vec : {&fext, &fheld, &fstiff, &vterm, &vbound, &fcapture, &vnew, &disp,
+                               &half, &xmid, &xowner, &fbrown})
     bytes += (double) vec->bytes();
   bytes += (double) steps.capacity() * sizeof(ExponentialStep);
   bytes += (double) (couplings.capacity() + lubricated.capacity()) * sizeof(Coupling);
   bytes += (double) contacts.capacity() * sizeof(Contact);
   bytes += (double) near.capacity() * sizeof(NearPair);
-  return bytes;
+  bytes += (double) (capture_closing.capacity() + held_shift.capacity()) * sizeof(double);
+  bytes += (double) (free_flag.capacity() + constrained.capacity() + held.capacity() +
+                     on_deposit.capacity() + lone.capacity());
+  bytes += (double) (near_first.capacity() + near_count.capacity()) * sizeof(int);
+  return bytes + solver.memory_usage();
 }
 
-double Integrator::surface_fpair(int i, int j, double gap, double r, bool with_vdw,
-                                 bool with_dl) const
+double Integrator::surface_fpair_of(int i, int j, double gap, double r, bool with_vdw,
+                                    bool with_dl) const
 {
   const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
   const double ri = scene.radius[i], rj = scene.radius[j];
   double fpair = 0.0;
-  if (with_vdw && laws->vdw_on && law.attracts && law.vdw.acts(ri, rj, gap))
+  if (with_vdw && law.attracts && law.vdw.acts(ri, rj, gap))
     fpair += law.vdw.force_over_r(ri, rj, gap, r);
-  if (with_dl && laws->dlayer_on && law.repels && law.dlayer.acts(ri, rj, gap))
+  if (with_dl && law.repels && law.dlayer.acts(ri, rj, gap))
     fpair += law.dlayer.force_over_r(ri, rj, gap, r);
   return fpair;
 }
@@ -187,15 +214,20 @@ void Integrator::assemble(double **x, bool midpoint)
   add_self_resistances(x);
   if (midpoint && (laws->vdw_on || laws->dlayer_on)) add_midpoint_surface_forces(x);
   for (int i = 0; i < nlocal; i++)
-    for (int d = 0; d < 3; d++) fheld[i][d] = fstiff[i][d] = fext[i][d];
-  add_pair_resistances(x, midpoint);
-  add_contacts(x);
+    for (int d = 0; d < 3; d++) fstiff[i][d] = fext[i][d];
+  if (settings.adapt)    // fheld: the force of the terminal velocities (step control)
+    for (int i = 0; i < nlocal; i++)
+      for (int d = 0; d < 3; d++) fheld[i][d] = fext[i][d];
+  add_pair_terms(x, midpoint);
+  add_wall_contacts();
 
   steps.resize(nlocal);
+  const bool terminal = settings.adapt;    // terminal velocities serve the step control only
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) {
       const double scale = is_frozen(status[i]) ? 0.0 : 1.0;
-      for (int d = 0; d < 3; d++) vterm[i][d] = scale * scene.v[i][d];
+      if (terminal)
+        for (int d = 0; d < 3; d++) vterm[i][d] = scale * scene.v[i][d];
       continue;
     }
     const double *a = &resistance[6 * (size_t) i];
@@ -204,7 +236,7 @@ void Integrator::assemble(double **x, bool midpoint)
         settings.inertia ? scene.rmass[i] + added_mass(scene.radius[i], field->params.fluid_density)
                          : 0.0;
     steps[i] = ExponentialStep(a3, mass);
-    steps[i].terminal(fheld[i], vterm[i]);
+    if (terminal) steps[i].terminal(fheld[i], vterm[i]);
   }
 }
 
@@ -249,17 +281,24 @@ void Integrator::add_midpoint_surface_forces(double **x)
   }
 }
 
-// Pair lubrication: resistances, couplings of two free atoms, the drag of partners of known
-// velocity; the adhesion of touching pairs cancelled in fheld, van der Waals left out of fstiff.
-void Integrator::add_pair_resistances(double **x, bool midpoint)
+// One pass over the near pairs: pair lubrication (resistances, couplings of two free atoms, the
+// drag of partners of known velocity; the adhesion of touching pairs cancelled in fheld, van der
+// Waals left out of fstiff) and the pair contacts (epd_contacts.cpp).
+void Integrator::add_pair_terms(double **x, bool midpoint)
 {
   const double *radius = scene.radius;
   couplings.clear();
+  contacts.clear();
   // The pairs of the Brownian forces, at the step's start (with Brownian motion only).
   const bool keep_lubricated = !midpoint && settings.temperature > 0.0;
   lubricated.clear();
   const PairLubrication &lub = laws->lubrication;
-  for (const NearPair &p : near) {
+  const bool terminal = settings.adapt;    // fheld serves the step control only
+  // Without lubrication and surface forces a pair adds only its contact: add_pair_contacts().
+  const bool any_pair_term = laws->lubrication_on || laws->vdw_on || laws->dlayer_on;
+  if (!any_pair_term) add_pair_contacts(x);
+  for (size_t k = 0; k < (any_pair_term ? near.size() : 0); k++) {
+    const NearPair &p = near[k];
     const int i = p.i, j = p.j;
     const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
     if (g.r == 0.0) continue;
@@ -269,10 +308,12 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
     // taken at the midpoint and its capture resolved by the gap bound, so it is left out of the
     // stiffness estimate; the double layer (an opening pair has no gap bound) stays in it.
     const double fvdw = surface_fpair(i, j, gap, r, true, false);
-    const double fsurf = p.touching ? fvdw + surface_fpair(i, j, gap, r, false, true) : 0.0;
-    for (int d = 0; d < 3; d++) {
-      fheld[i][d] -= fsurf * del[d];
-      fstiff[i][d] -= fvdw * del[d];
+    const double fnet = fvdw + surface_fpair(i, j, gap, r, false, true);
+    add_pair_contact(p, x, r, fnet);
+    for (int d = 0; d < 3; d++) fstiff[i][d] -= fvdw * del[d];
+    if (terminal) {
+      const double fsurf = p.touching ? fnet : 0.0;
+      for (int d = 0; d < 3; d++) fheld[i][d] -= fsurf * del[d];
     }
     if (p.touching) continue;
     if (!laws->lubrication_on || !laws->at(scene.type[i], scene.type[j]).lubricated) continue;
@@ -294,7 +335,7 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
       const double vn = n[0] * vj[0] + n[1] * vj[1] + n[2] * vj[2];
       for (int d = 0; d < 3; d++) {
         fext[i][d] += beta * vn * n[d];
-        fheld[i][d] += beta * vn * n[d];
+        if (terminal) fheld[i][d] += beta * vn * n[d];
         fstiff[i][d] += beta * vn * n[d];
       }
     }

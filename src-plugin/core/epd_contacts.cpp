@@ -34,12 +34,13 @@ bool Integrator::contact_holds(int i, int j, double gap) const
 
 /* ----------------------------------------------------------------------------------------------
    Contacts of the step: pairs (free-free, held by both atoms, the copy of the higher ID being
-   the mirror; free with an atom of known velocity) and, with deposit contact, the electrode planes.
-A contact touching at the start of the step (gap <= 1.5 hmin) starts active; the others within reach
-are candidates that become active if the step would close them below hmin. An active contact ends
-the step at the gap hmin (an overlap is kept, not pushed out) along the line of centres predicted
-for the end of the step, e: e . (r0 + dx_i - dx_j) = Ri + Rj + hmin. Then |r0 + d| >= e . (r0 + d):
-   a held pair never overlaps, and its gap errs by |d - d_predicted|^2 / (2r) only.
+   the mirror; free with an atom of known velocity) and, with deposit contact, the electrode
+   planes. A contact touching at the start of the step (gap <= 1.5 hmin) starts active; the others
+   within reach are candidates that become active if the step would close them below hmin. An
+   active contact ends the step at the gap hmin (an overlap is kept, not pushed out) along the line
+   of centres predicted for the end of the step, e: e . (r0 + dx_i - dx_j) = Ri + Rj + hmin. Then
+   |r0 + d| >= e . (r0 + d): a held pair never overlaps, and its gap errs by |d - d_predicted|^2 /
+(2r) only.
 ------------------------------------------------------------------------------------------------- */
 
 /* ----------------------------------------------------------------------------------------------
@@ -48,10 +49,11 @@ for the end of the step, e: e . (r0 + dx_i - dx_j) = Ri + Rj + hmin. Then |r0 + 
    atom (by owner position) computes them, negated on the other. The two copies of a contact are
    then the same bits, which the solve needs (their multipliers must stay equal), also for a pair
    across a periodic boundary, whose ghost image is its owner's position plus the box length,
-   rounded: x_i - (x_j + L) and x_j - (x_i - L) differ in the last bit.
+   rounded: x_i - (x_j + L) and x_j - (x_i - L) differ in the last bit. True when the lines are
+   those of the partner's copy (then they differ from x_i - x_j in the last bits).
 ------------------------------------------------------------------------------------------------- */
 
-void Integrator::contact_lines(int i, int j, double **x, double del0[3], double del[3])
+bool Integrator::contact_lines(int i, int j, double **x, double del0[3], double del[3])
 {
   double **x0 = scene.x;
   double **own = xowner.rows();
@@ -65,7 +67,7 @@ void Integrator::contact_lines(int i, int j, double **x, double del0[3], double 
       image = image || shift[d] != 0.0;
     }
   }
-  if (!image || std::lexicographical_compare(x0[i], x0[i] + 3, own[j], own[j] + 3)) return;
+  if (!image || std::lexicographical_compare(x0[i], x0[i] + 3, own[j], own[j] + 3)) return false;
   // j comes first: its owner sees it at own_j and i at its image x0_i - shift, both moved by
   // their half steps at the midpoint.
   const bool midpoint = x != x0;
@@ -74,12 +76,14 @@ void Integrator::contact_lines(int i, int j, double **x, double del0[3], double 
     del0[d] = -(own[j][d] - image_i);
     del[d] = midpoint ? -((own[j][d] + half[j][d]) - (image_i + half[i][d])) : del0[d];
   }
+  return true;
 }
 
-void Integrator::add_contacts(double **x)
+// The contact of near pair p at the assembly positions x (r: its centre distance there, fnet the
+// net surface force fpair there), if its partner can hold one; a pair of two free atoms on both
+// atoms (the copy of the higher ID is the mirror).
+void Integrator::add_pair_contact(const NearPair &p, double **x, double r, double fnet)
 {
-  contacts.clear();
-  double **x0 = scene.x;
   const double *radius = scene.radius;
   const double hmin = settings.deposit_gap;
   // With deposit freeze, a free atom deposits where it meets a deposited atom or an electrode;
@@ -87,45 +91,66 @@ void Integrator::add_contacts(double **x)
   const bool freeze = settings.freeze;
   // Brownian particles reflect off contacts that do not adhere (see epd::Contact).
   const bool brownian = settings.temperature > 0.0;
+  const int i = p.i, j = p.j;
+  const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
+  if (!contact_partner(i, j) && !deposit) return;
+  const bool pair = is_free(status[j]);
+  if (pair && scene.tag[i] == scene.tag[j]) return;    // an atom and its periodic image
+  // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
+  // predicted for the end of the step (2 r - r0).
+  double del0[3], del[3], end[3];
+  if (contact_lines(i, j, x, del0, del)) {    // the partner's bits: its r and net force too
+    r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+    fnet = r > 0.0 ? surface_fpair(i, j, surface_gap(r, radius[i], radius[j]), r, true, true) : 0.0;
+  }
+  for (int d = 0; d < 3; d++) end[d] = 2.0 * del[d] - del0[d];
+  const double rend = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
+  if (r == 0.0 || rend == 0.0) return;
+  Contact c;
+  c.i = i;
+  c.j = j;
+  c.kind = pair ? ContactKind::Pair : ContactKind::Fixed;
+  c.mirror = pair && scene.tag[i] > scene.tag[j];
+  for (int d = 0; d < 3; d++) {
+    c.n[d] = end[d] / rend;
+    c.na[d] = del[d] / r;
+  }
+  // A pair that starts closer than hmin (overlapping) is kept from closing, not pushed apart.
+  const double gap0 = surface_gap(sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]),
+                                  radius[i], radius[j]);
+  const double hold = radius[i] + radius[j] + std::min(gap0, hmin);
+  c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
+  if (!pair)
+    c.partner_vn = c.n[0] * scene.v[j][0] + c.n[1] * scene.v[j][1] + c.n[2] * scene.v[j][2];
+  // (both copies of a pair decide it on the same bits)
+  c.touching = pair ? gap0 <= 1.5 * hmin && contact_holds(i, j, gap0) : p.touching;
+  c.if_held = deposit;
+  // the net attraction (negative: a double-layer repulsion that the contact must overcome)
+  c.adhesion = -fnet * r;
+  c.restitution = (brownian && !(c.adhesion > 0.0) && !c.if_held) ? 1.0 : 0.0;
+  contacts.push_back(c);
+}
+
+// The pair contacts alone, at the assembly positions x (no lubrication and no surface force: the
+// other pair terms of add_pair_terms() are absent).
+void Integrator::add_pair_contacts(double **x)
+{
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
-    const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
-    if (!contact_partner(i, j) && !deposit) continue;
-    const bool pair = is_free(status[j]);
-    if (pair && scene.tag[i] == scene.tag[j]) continue;    // an atom and its periodic image
-    // Line of centres now (r0), at the assembly positions (r: start or midpoint) and as
-    // predicted for the end of the step (2 r - r0).
-    double del0[3], del[3], end[3];
-    contact_lines(i, j, x, del0, del);
-    for (int d = 0; d < 3; d++) end[d] = 2.0 * del[d] - del0[d];
-    const double r = sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
-    const double rend = sqrt(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]);
-    if (r == 0.0 || rend == 0.0) continue;
-    Contact c;
-    c.i = i;
-    c.j = j;
-    c.kind = pair ? ContactKind::Pair : ContactKind::Fixed;
-    c.mirror = pair && scene.tag[i] > scene.tag[j];
-    for (int d = 0; d < 3; d++) {
-      c.n[d] = end[d] / rend;
-      c.na[d] = del[d] / r;
-    }
-    // A pair that starts closer than hmin (overlapping) is kept from closing, not pushed apart.
-    const double gap0 = surface_gap(sqrt(del0[0] * del0[0] + del0[1] * del0[1] + del0[2] * del0[2]),
-                                    radius[i], radius[j]);
-    const double hold = radius[i] + radius[j] + std::min(gap0, hmin);
-    c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
-    if (!pair)
-      c.partner_vn = c.n[0] * scene.v[j][0] + c.n[1] * scene.v[j][1] + c.n[2] * scene.v[j][2];
-    // (both copies of a pair decide it on the same bits)
-    c.touching = pair ? gap0 <= 1.5 * hmin && contact_holds(i, j, gap0) : p.touching;
-    c.if_held = deposit;
-    const double gap = surface_gap(r, radius[i], radius[j]);
-    // the net attraction (negative: a double-layer repulsion that the contact must overcome)
-    c.adhesion = -surface_fpair(i, j, gap, r, true, true) * r;
-    c.restitution = (brownian && !(c.adhesion > 0.0) && !c.if_held) ? 1.0 : 0.0;
-    contacts.push_back(c);
+    const double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+    const double r = std::sqrt(del[0] * del[0] + del[1] * del[1] + del[2] * del[2]);
+    if (r > 0.0) add_pair_contact(p, x, r, 0.0);
   }
+}
+
+// The electrode contacts of the step (deposit contact), after those of the pairs.
+void Integrator::add_wall_contacts()
+{
+  double **x0 = scene.x;
+  const double *radius = scene.radius;
+  const double hmin = settings.deposit_gap;
+  const bool freeze = settings.freeze;
+  const bool brownian = settings.temperature > 0.0;
   for (int i = 0; i < scene.nlocal; i++) {
     if (!is_free(status[i])) continue;
     for (const Electrode &w : field->walls) {

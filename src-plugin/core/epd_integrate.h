@@ -35,14 +35,17 @@ enum LimitKind {
 };
 
 // Per-atom 3-vectors over local + ghost atoms, contiguous (forward-communicable as one array)
-// with row pointers for the double** interfaces.
+// with row pointers for the double** interfaces, made when first asked for.
 class Vec3Array {
  public:
   void resize(int n);
-  double **rows() { return rows_.data(); }
+  double **rows();
   double *flat() { return data_.data(); }
-  double *operator[](int i) { return rows_[i]; }
-  size_t bytes() const { return data_.capacity() * sizeof(double); }
+  double *operator[](int i) { return &data_[3 * (size_t) i]; }
+  size_t bytes() const
+  {
+    return data_.capacity() * sizeof(double) + rows_.capacity() * sizeof(double *);
+  }
 
  private:
   std::vector<double> data_;
@@ -95,17 +98,18 @@ class Integrator {
   // per-atom scratch of the current step (local + ghost)
   std::vector<unsigned char> status;    // AtomState bits, forward-communicated
   std::vector<double> resistance;       // self-resistance A: xx yy zz xy xz yz (local)
-  Vec3Array fext;                       // explicit force + coupling to prescribed/frozen neighbours
-  Vec3Array fheld;          // explicit force with the adhesion of touching contacts cancelled
-  Vec3Array fstiff;         // explicit force whose stiffness the step resolves (no van der Waals)
-  Vec3Array vterm;          // terminal velocity A^-1 force, for the step control
-  Vec3Array vbound;         // velocity the step control follows (captures as if caught)
-  Vec3Array fcapture;       // the capturing attraction on each atom (step control)
-  Vec3Array vnew, vpred;    // the step's new v; the predictor's (a guess)
-  Vec3Array disp;           // the step's displacement
-  Vec3Array half, xmid;     // half the predictor's displacement; the midpoint positions
-  Vec3Array xowner;         // positions as their owners hold them (ghosts: no periodic shift)
-  Vec3Array fbrown;         // the step's random force (Brownian), drawn at its start
+  // (local: over local atoms; all: local + ghost; sized by grow_scratch() when the run uses them)
+  Vec3Array fext;          // local: explicit force + coupling to prescribed/frozen neighbours
+  Vec3Array fheld;         // local, adapt: explicit force with the held adhesion cancelled
+  Vec3Array fstiff;        // local: explicit force whose stiffness the step resolves (no vdW)
+  Vec3Array vterm;         // all, adapt: terminal velocity A^-1 force, for the step control
+  Vec3Array vbound;        // all, adapt: velocity the step control follows (captures as if caught)
+  Vec3Array fcapture;      // local, adapt: the capturing attraction on each atom
+  Vec3Array vnew;          // local: the step's new v (the predictor's: the corrector's guess)
+  Vec3Array disp;          // all: the step's displacement
+  Vec3Array half, xmid;    // all, midpoint pass: half the predictor's displacement; midpoints
+  Vec3Array xowner;        // all: positions as their owners hold them (ghosts: no periodic shift)
+  Vec3Array fbrown;        // local, Brownian: the step's random force, drawn at its start
   std::vector<ExponentialStep> steps;
   std::vector<unsigned char> free_flag;       // per local atom: integrated here
   std::vector<unsigned char> constrained;     // per local atom: moved by a contact this step
@@ -149,14 +153,23 @@ class Integrator {
   void assemble(double **x, bool midpoint);
   void add_self_resistances(double **x);
   void add_midpoint_surface_forces(double **x);
-  void add_pair_resistances(double **x, bool midpoint);
-  void add_contacts(double **x);
-  void contact_lines(int i, int j, double **x, double del0[3], double del[3]);
+  void add_pair_terms(double **x, bool midpoint);
+  void add_pair_contact(const NearPair &p, double **x, double r, double fnet);
+  void add_pair_contacts(double **x);
+  void add_wall_contacts();
+  bool contact_lines(int i, int j, double **x, double del0[3], double del[3]);
   bool contact_partner(int i, int j) const;
   bool contact_holds(int i, int j, double gap) const;
   bool capturing(int i, int j, double gap, double closing) const;
   // fpair (F_i = fpair del) of the van der Waals and/or double-layer force of a pair.
-  double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const;
+  // A switched-off force costs no call and no lookup.
+  double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const
+  {
+    with_vdw = with_vdw && laws->vdw_on;
+    with_dl = with_dl && laws->dlayer_on;
+    return (with_vdw || with_dl) ? surface_fpair_of(i, j, gap, r, with_vdw, with_dl) : 0.0;
+  }
+  double surface_fpair_of(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const;
   // step control (epd_step_control.cpp)
   double step_limit(bool at_run_start);
   void follow_captures();

@@ -60,15 +60,15 @@ enum class ContactKind : unsigned char {
 struct Contact {
   int i = -1, j = -1;    // i: local free atom; j: partner atom, -1 for a wall
   ContactKind kind = ContactKind::Pair;
+  bool touching = false;    // held at the start of the step: starts active
+  bool if_held = false;     // becomes active only for an atom held by another contact
+  bool active = false;
   double n[3] = {0.0, 0.0, 0.0};     // constraint direction: unit normal from the partner to i
   double na[3] = {0.0, 0.0, 0.0};    // direction of the adhesion force's cancellation on i
   double closing = 0.0;       // normal displacement n.(dx_i - dx_j) that brings the gap to hmin (m)
   double partner_vn = 0.0;    // Fixed: normal velocity n.v_j of the partner (m/s)
   double adhesion = 0.0;      // attraction (N) already in the explicit forces along -n
-  bool touching = false;      // held at the start of the step: starts active
-  bool if_held = false;       // becomes active only for an atom held by another contact
-  bool active = false;
-  double lambda = 0.0;    // net normal force on i along n (N), >= -adhesion while active
+  double lambda = 0.0;        // net normal force on i along n (N), >= -adhesion while active
   // Restitution of the contact's impulse: 0 stops at hmin (Moreau-Jean); 1 reflects the overshoot
   // (an elastic wall for Brownian particles without adhesion: stopping there would leave a
   // spurious density at hmin, where the mobility is least and the noise cannot carry it off).
@@ -94,6 +94,8 @@ class StepSolver {
   double residual = 0.0;    // relative residual of the last solve
   double nactive = 0.0;     // active contacts (global)
   double nsystem = 0.0;     // atoms in the coupled system (global)
+
+  double memory_usage() const;    // bytes of its per-atom and per-contact arrays
 
   // New velocities and displacements over dt of the local free atoms (is_free[i]), from their
   // start velocities v0 and explicit forces fext; steps[i] prepared for dt (set_step). Atoms
@@ -128,7 +130,7 @@ class StepSolver {
   };
   KVec x_, b_, r1_, r2_, y_, w_, w1_, w2_, vk_;
 
-  void resize(KVec &k) const;
+  void resize(KVec &k, int natoms) const;
   void apply(SolverHost &host, KVec &in, KVec &out);
   void precondition(const KVec &in, KVec &out) const;
   double dot(SolverHost &host, const KVec &a, const KVec &b) const;
@@ -138,10 +140,22 @@ class StepSolver {
 
 // ------------------------------------------------------------------------------------------------
 
-inline void StepSolver::resize(KVec &k) const
+inline void StepSolver::resize(KVec &k, int natoms) const
 {
-  k.v.resize(3 * (size_t) nall_);
+  k.v.resize(3 * (size_t) natoms);
   k.l.resize(contacts_->size());
+}
+
+inline double StepSolver::memory_usage() const
+{
+  double bytes =
+      (double) (system_.capacity() + active_.capacity() + rebounded_.capacity()) * sizeof(int);
+  bytes += (double) (in_system_.capacity() + solved_.capacity());
+  for (const std::vector<double> *a : {&gain_, &precond_, &member_, &geff_, &vel_, &disp_})
+    bytes += (double) a->capacity() * sizeof(double);
+  for (const KVec *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_})
+    bytes += (double) (k->v.capacity() + k->l.capacity()) * sizeof(double);
+  return bytes;
 }
 
 inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) const
@@ -299,21 +313,24 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   sweeps = 0;
   residual = 0.0;
 
-  // Gains of all atoms, ghosts included, for the contact preconditioner J W J^T.
-  gain_.assign(6 * (size_t) nall, 0.0);
-  for (int i = 0; i < nlocal; i++) {
-    if (!is_free[i]) continue;
-    const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-    double col[3][3];
-    for (int d = 0; d < 3; d++) steps[i].apply_gain(e[d], col[d]);
-    double *g = &gain_[6 * i];
-    g[0] = col[0][0], g[1] = col[1][1], g[2] = col[2][2];
-    g[3] = col[0][1], g[4] = col[0][2], g[5] = col[1][2];
-  }
   double ncontact = (double) contacts.size(), ncoupling = (double) couplings.size();
   double counts[2] = {ncontact, ncoupling};
   host.sum(counts, 2);
-  if (counts[0] > 0.0) host.forward(gain_.data(), 6);
+  // Gains of all atoms, ghosts included, for the contact preconditioner J W J^T (no contact on
+  // any rank: not needed).
+  if (counts[0] > 0.0) {
+    gain_.assign(6 * (size_t) nall, 0.0);
+    for (int i = 0; i < nlocal; i++) {
+      if (!is_free[i]) continue;
+      const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+      double col[3][3];
+      for (int d = 0; d < 3; d++) steps[i].apply_gain(e[d], col[d]);
+      double *g = &gain_[6 * i];
+      g[0] = col[0][0], g[1] = col[1][1], g[2] = col[2][2];
+      g[3] = col[0][1], g[4] = col[0][2], g[5] = col[1][2];
+    }
+    host.forward(gain_.data(), 6);
+  }
   auto jwj = [&](int atom, const double n[3]) {
     const double *g = &gain_[6 * atom];
     return n[0] * (g[0] * n[0] + g[3] * n[1] + g[4] * n[2]) +
@@ -321,11 +338,16 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
            n[2] * (g[4] * n[0] + g[5] * n[1] + g[2] * n[2]);
   };
 
-  member_.assign(nlocal, 0.0);
-  geff_.assign(3 * (size_t) nall, 0.0);
-  vel_.assign(3 * (size_t) nall, 0.0);
-  disp_.assign(3 * (size_t) nall, 0.0);
-  for (auto *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_}) resize(*k);
+  // Every entry that is read is written first (member_ and geff_ per sweep, vel_ and disp_ of
+  // the free atoms and their ghosts): sized, not cleared.
+  member_.resize(nlocal);
+  geff_.resize(3 * (size_t) nall);
+  vel_.resize(3 * (size_t) nall);
+  disp_.resize(3 * (size_t) nall);
+  // Ghost entries where they are exchanged: the operands of apply() (x_, vk_), its result y_ and
+  // the residuals that take turns with it (r1_, r2_); the others over the local atoms.
+  for (auto *k : {&x_, &r1_, &r2_, &y_, &vk_}) resize(*k, nall);
+  for (auto *k : {&b_, &w_, &w1_, &w2_}) resize(*k, nlocal);
   precond_.assign(contacts.size(), 0.0);
   for (size_t k = 0; k < contacts.size(); k++) {
     Contact &c = contacts[k];
@@ -377,12 +399,12 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     std::fill(in_system_.begin(), in_system_.end(), 0);
     for (int i : system_) in_system_[i] = 1;
     for (int i = 0; i < nlocal; i++) {
-      if (!is_free[i]) continue;
+      if (!is_free[i] || !in_system_[i]) continue;    // the others: the exponential step below
       double ev[3], wg[3], winv_ev[3];
       steps[i].apply_decay(v0[i], ev);
       steps[i].apply_gain(&geff_[3 * i], wg);
       steps[i].apply_inverse_gain(ev, winv_ev);
-      const bool warm = in_system_[i] && (solved_[i] || guess);
+      const bool warm = solved_[i] || guess;
       for (int d = 0; d < 3; d++) {
         if (!warm)
           x_.v[3 * i + d] = ev[d] + wg[d];
