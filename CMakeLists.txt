@@ -34,7 +34,8 @@ set(EPD_ALGORITHM_SOURCES
   src-plugin/core/epd_contacts.cpp
   src-plugin/core/epd_step_control.cpp
   src-plugin/core/epd_advance.cpp
-  src-plugin/core/epd_events.cpp)
+  src-plugin/core/epd_events.cpp
+  src-plugin/core/epd_group_substeps.cpp)
 
 # C interface of the core for the Python tools (ctypes)
 add_library(epdcore SHARED src-plugin/core/epd_core_capi.cpp)

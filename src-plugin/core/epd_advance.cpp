@@ -49,6 +49,7 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
   }
 
   advance_lone(dt, t_start, events);
+  advance_groups(dt, t_start, events);
 
   for (int i = 0; i < nlocal; i++) {
     if (!is_free(status[i])) {

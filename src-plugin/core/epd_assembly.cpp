@@ -80,6 +80,19 @@ void Integrator::set_states()
   host->forward_flags(status.data());
 }
 
+// Whether a pair at the gap `reach` is within reach of an interaction or of the step control.
+bool Integrator::within_reach(int i, int j, double reach) const
+{
+  const double ri = scene.radius[i], rj = scene.radius[j];
+  const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
+  bool within = reach <= settings.range_factor * std::max(ri, rj);
+  if (laws->lubrication_on && law.lubricated)
+    within = within || laws->lubrication.acts(ri, rj, reach);
+  if (laws->vdw_on && law.attracts) within = within || law.vdw.acts(ri, rj, reach);
+  if (laws->dlayer_on && law.repels) within = within || law.dlayer.acts(ri, rj, reach);
+  return within;
+}
+
 // Pairs (free i, any j) within reach of an interaction or a contact at the start of the step,
 // with a margin of the neighbour skin for the midpoint pass.
 void Integrator::find_near_pairs()
@@ -101,15 +114,7 @@ void Integrator::find_near_pairs()
       const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
       if (g.r == 0.0) continue;
       const double gap = g.gap;
-      const double reach = gap - scene.skin;
-      const double ri = radius[i], rj = radius[j];
-      const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
-      bool within = reach <= settings.range_factor * std::max(ri, rj);
-      if (laws->lubrication_on && law.lubricated)
-        within = within || laws->lubrication.acts(ri, rj, reach);
-      if (laws->vdw_on && law.attracts) within = within || law.vdw.acts(ri, rj, reach);
-      if (laws->dlayer_on && law.repels) within = within || law.dlayer.acts(ri, rj, reach);
-      if (!within) continue;
+      if (!within_reach(i, j, gap - scene.skin)) continue;
       near.push_back({i, j, gap <= 1.5 * settings.deposit_gap && contact_holds(i, j, gap)});
     }
     near_count[i] = (int) near.size() - near_first[i];
@@ -159,6 +164,7 @@ void Integrator::assemble_start()
   find_near_pairs();
   find_held();
   find_lone();
+  find_groups();
   assemble(scene.x, false);
 }
 
@@ -275,6 +281,7 @@ void Integrator::add_pair_resistances(double **x, bool midpoint)
     a[3] += beta * n[0] * n[1];
     a[4] += beta * n[0] * n[2];
     a[5] += beta * n[1] * n[2];
+    if (lone[i] == 2) continue;    // a group's internal pairs: its own sub-steps
     if (is_free(status[j])) {
       couplings.push_back({i, j, beta, {n[0], n[1], n[2]}});
     } else {

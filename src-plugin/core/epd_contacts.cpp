@@ -55,6 +55,7 @@ void Integrator::add_contacts(double **x)
   const bool brownian = settings.temperature > 0.0;
   for (const NearPair &p : near) {
     const int i = p.i, j = p.j;
+    if (lone[i] == 2) continue;    // a group's contacts: its own sub-steps
     const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
     if (!contact_partner(i, j) && !deposit) continue;
     const bool pair = is_free(status[j]);
@@ -94,7 +95,7 @@ void Integrator::add_contacts(double **x)
     contacts.push_back(c);
   }
   for (int i = 0; i < scene.nlocal; i++) {
-    if (!is_free(status[i])) continue;
+    if (!is_free(status[i]) || lone[i] == 2) continue;
     for (const Electrode &w : field->walls) {
       // An electrode is a candidate of every atom that a step can bring to it: no displacement
       // exceeds max_move (a longer one is shortened along itself).

@@ -177,7 +177,7 @@ void Integrator::advance_lone(double dt, double t_start, std::vector<DepositionE
   const LoneApproach approach;
   double count = 0.0;
   for (int i = 0; i < scene.nlocal; i++) {
-    if (!lone[i]) continue;
+    if (lone[i] != 1) continue;
     partners.clear();
     for (int k = near_first[i]; k < near_first[i] + near_count[i]; k++) {
       const int j = near[k].j;

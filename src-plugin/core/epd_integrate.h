@@ -10,7 +10,8 @@
      remember_step()   the step history of the stiffness estimate
    The files: epd_assembly.cpp (pairs, resistances), epd_contacts.cpp (contact constraints,
    captures), epd_step_control.cpp (step limits), epd_advance.cpp (the two-pass step, the solve,
-   Brownian forces), epd_events.cpp (deposition events, lone sub-steps). */
+   Brownian forces), epd_events.cpp (deposition events, lone sub-steps), epd_group_substeps.cpp
+   (sub-steps of small isolated groups). */
 
 #ifndef EPD_INTEGRATE_H
 #define EPD_INTEGRATE_H
@@ -106,11 +107,17 @@ class Integrator {
   Vec3Array half, xmid;     // half the predictor's displacement; the midpoint positions
   Vec3Array fbrown;         // the step's random force (Brownian), drawn at its start
   std::vector<ExponentialStep> steps;
-  std::vector<unsigned char> free_flag;       // per local atom: integrated here
-  std::vector<unsigned char> constrained;     // per local atom: moved by a contact this step
-  std::vector<unsigned char> held;            // per local atom: touching at the step's start
-  std::vector<unsigned char> on_deposit;      // ... touching the deposit or an electrode
-  std::vector<unsigned char> lone;            // per local atom: sub-stepped alone (find_lone)
+  std::vector<unsigned char> free_flag;      // per local atom: integrated here
+  std::vector<unsigned char> constrained;    // per local atom: moved by a contact this step
+  std::vector<unsigned char> held;           // per local atom: touching at the step's start
+  std::vector<unsigned char> on_deposit;     // ... touching the deposit or an electrode
+  std::vector<unsigned char> lone;           // per local atom: sub-stepped on its own, 1 alone
+                                             // (find_lone), 2 in an isolated group (find_groups)
+  std::vector<int> group_first;      // groups: group g's members are group_atoms[first[g]..]
+  std::vector<int> group_atoms;      // (first[g + 1] ends them; empty: no group)
+  std::vector<int> partner_first;    // ... and its partners partner_atoms[first[g]..]
+  std::vector<int> partner_atoms;
+  std::vector<int> group_scratch;             // find_groups: list rows, visited atoms
   std::vector<int> near_first, near_count;    // per local atom: its run of entries in `near`
 
   // Pairs within reach of any interaction, found once per step at its start and reused by the
@@ -143,8 +150,10 @@ class Integrator {
   // assembly (epd_assembly.cpp; contacts in epd_contacts.cpp)
   void set_states();
   void find_near_pairs();
+  bool within_reach(int i, int j, double reach) const;
   void find_held();
   void find_lone();
+  void find_groups();    // epd_group_substeps.cpp
   void assemble(double **x, bool midpoint);
   void add_self_resistances(double **x);
   void add_midpoint_surface_forces(double **x);
@@ -168,6 +177,7 @@ class Integrator {
   // events (epd_events.cpp)
   void locate_events(double dt, double t_start, std::vector<DepositionEvent> &events);
   void advance_lone(double dt, double t_start, std::vector<DepositionEvent> &events);
+  void advance_groups(double dt, double t_start, std::vector<DepositionEvent> &events);
   void held_deposits(double dt, double t_start, std::vector<DepositionEvent> &events);
   void deposit(int i, double time, double what, const double *dx,
                std::vector<DepositionEvent> &events);

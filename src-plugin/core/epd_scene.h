@@ -187,6 +187,7 @@ struct IntegrateSettings {
   std::uint64_t seed = 0;
   double cg_tol = 1e-14;
   bool substep = true;           // sub-steps of lone approaches (adapt, freeze)
+  int group_size = 1;            // ... and of isolated groups of up to this many (1: none)
   bool catch_captures = true;    // a capture ends within one step (see step_limit)
   double max_move = HUGE_VAL;    // largest displacement per step (m)
 };

@@ -97,6 +97,12 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
       out.max_move_user = positive(key, iarg + 1);
     } else if (strcmp(key, "substep") == 0) {
       set.substep = yes_no(key, iarg + 1);
+    } else if (strcmp(key, "substep_group") == 0) {
+      const double n = number(key, iarg + 1);
+      if (!(n >= 1.0) || n != std::floor(n) || n > 1e6)
+        fail(text(style, " substep_group must be an integer from 1 to 1000000, got ",
+                  arg[iarg + 1]));
+      set.group_size = (int) n;
     } else if (strcmp(key, "capture") == 0) {
       set.catch_captures = either(key, iarg + 1, "catch", "resolve");
     } else if (strcmp(key, "cg_tol") == 0) {

@@ -7,6 +7,7 @@
 #define EPD_TESTS_SERIAL_HOST_H
 
 #include "epd_integrate.h"
+#include "epd_serial_views.h"
 
 #include <stdexcept>
 #include <string>
@@ -15,14 +16,8 @@
 namespace epd_test {
 
 // One rank, no ghost atoms: exchanges and reductions are the identity; a flagged atom throws.
-class SerialHost : public epd::Host {
+class SerialHost : public epd::LocalHost {
  public:
-  void forward(double *, int) override {}
-  void reverse_sum(double *, int) override {}
-  void sum(double *, int) override {}
-  void forward_flags(unsigned char *) override {}
-  void min(double *, int) override {}
-  void max(double *, int) override {}
   void stop_at_lowest(epd::tag_t mine, const std::string &message) override
   {
     if (mine > 0) throw std::runtime_error(message);
@@ -100,25 +95,8 @@ class SerialScene {
   SerialHost host_;
   std::vector<double> x_, v_, f_, fconst_, radius_, rmass_, deposit_time_, touched_, history_;
   std::vector<epd::tag_t> tag_;
-  std::vector<int> type_, mask_, ilist_, numneigh_, neigh_;
-  std::vector<double *> xr_, vr_, fr_, hr_;
-  std::vector<int *> firstneigh_;
-
-  // Every other atom is a neighbour (the core filters by reach).
-  void build_neighbors()
-  {
-    const int n = natoms();
-    ilist_.resize(n);
-    numneigh_.assign(n, n - 1);
-    neigh_.clear();
-    for (int i = 0; i < n; i++) {
-      ilist_[i] = i;
-      for (int j = 0; j < n; j++)
-        if (j != i) neigh_.push_back(j);
-    }
-    firstneigh_.resize(n);
-    for (int i = 0; i < n; i++) firstneigh_[i] = neigh_.data() + (size_t) i * (n - 1);
-  }
+  std::vector<int> type_, mask_;
+  epd::SerialViews views_;
 
   // The constant forces plus the van der Waals attraction (law of type pair 1-1), as a pair style.
   void compute_forces()
@@ -140,33 +118,11 @@ class SerialScene {
   void bind()
   {
     const int n = natoms();
-    auto rows = [n](std::vector<double> &flat, std::vector<double *> &r, int width) {
-      r.resize(n);
-      for (int i = 0; i < n; i++) r[i] = &flat[(size_t) width * i];
-    };
-    rows(x_, xr_, 3);
-    rows(v_, vr_, 3);
-    rows(f_, fr_, 3);
-    rows(history_, hr_, epd::StepHistory::size);
     type_.assign(n, 1);
     mask_.assign(n, 1);
-    build_neighbors();
-    epd::SceneView scene;
-    scene.nlocal = n;
-    scene.x = xr_.data();
-    scene.v = vr_.data();
-    scene.f = fr_.data();
-    scene.radius = radius_.data();
-    scene.rmass = rmass_.data();
-    scene.type = type_.data();
-    scene.mask = mask_.data();
-    scene.tag = tag_.data();
-    scene.neighbors.inum = n;
-    scene.neighbors.ilist = ilist_.data();
-    scene.neighbors.numneigh = numneigh_.data();
-    scene.neighbors.firstneigh = firstneigh_.data();
-    scene.skin = skin;
-    core.bind(scene, {deposit_time_.data(), touched_.data(), hr_.data()}, field, laws, host_);
+    const epd::SceneView scene =
+        views_.bind(x_, v_, f_, history_, radius_, rmass_, type_, mask_, tag_, skin);
+    core.bind(scene, {deposit_time_.data(), touched_.data(), views_.history()}, field, laws, host_);
   }
 };
 
