@@ -1,7 +1,7 @@
 // Unit tests of the integrator's algorithm as a whole (epd::Integrator, epd_integrate.h) on the
 // one-rank serial host of serial_host.h, without LAMMPS, against closed forms: a lone particle's
 // approach to the electrode, held doublets at rest and in a field, deposition events located at
-// their closed-form times.
+// their closed-form times; an isolated group on sub-steps of its own against global steps.
 // Prints one line per check and a closing "N passed, N failed" line; exit code 1 on failure.
 
 #include "checks.h"
@@ -226,8 +226,60 @@ void test_pack_unpack()
 
 }    // namespace
 
+// Sub-steps of an isolated group (substep_group): two free spheres of unequal radii next to the
+// electrode, within reach of each other (van der Waals, pair and electrode lubrication, inertia),
+// driven onto the electrode; a third sphere far away takes the global steps. The group's
+// deposition times against the same scene on global steps at a five times smaller xfrac.
+void test_group_substeps()
+{
+  const double ra = 8e-6, rb = 3e-6, rc = 5e-6;
+  double t_dep[2][2] = {{0, 0}, {0, 0}};
+  std::uint64_t steps[2] = {0, 0};
+  for (int grouped = 0; grouped < 2; grouped++) {
+    epd_test::SerialScene s;
+    prepare(s, true, true);
+    adaptive(s, grouped ? 0.01 : 0.002);
+    s.core.settings.freeze = true;
+    s.core.settings.group_size = grouped ? 8 : 1;
+    s.laws.vdw_on = s.laws.lubrication_on = true;
+    s.laws.lubrication.viscosity = mu;
+    s.laws.lubrication.gap_floor = hmin;
+    epd::TypePairLaws &law = s.laws.at(1, 1);
+    law.lubricated = law.attracts = true;
+    law.vdw.hamaker = 5e-20;
+    law.vdw.gap_floor = hmin;
+    auto field_force = [](double r) {
+      return std::vector<double>{-epd::stokes_resistance(mu, r) * vinf, 0, 0};
+    };
+    s.add_atom({ra + 6e-6, 0, 0}, {0, 0, 0}, ra, sphere_mass(ra), field_force(ra));
+    s.add_atom({rb + 9e-6, ra + rb + 1.5e-6, 0}, {0, 0, 0}, rb, sphere_mass(rb), field_force(rb));
+    s.add_atom({rc + 400e-6, 300e-6, 0}, {0, 0, 0}, rc, sphere_mass(rc), field_force(rc));
+    s.setup(0.0);
+    for (int k = 0; k < 400000 && (s.deposit_time(0) < 0.0 || s.deposit_time(1) < 0.0); k++)
+      s.run_step();
+    for (int i = 0; i < 2; i++) t_dep[grouped][i] = s.deposit_time(i);
+    steps[grouped] = s.step;
+    bool logged = true;
+    for (const epd::DepositionEvent &e : s.events)
+      logged = logged && e.time == s.deposit_time((int) e.id - 1);
+    check_true("group sub-steps: events logged at the atoms' deposition times" +
+                   std::string(grouped ? " (grouped)" : " (global)"),
+               logged && s.events.size() >= 2);
+  }
+  for (int i = 0; i < 2; i++) {
+    const std::string who = " atom " + std::to_string(i + 1);
+    check_true("group sub-steps: deposits" + who, t_dep[1][i] > 0.0 && t_dep[0][i] > 0.0);
+    check_close("group sub-steps: deposition time vs global steps at xfrac/5" + who, t_dep[1][i],
+                t_dep[0][i], 2e-3, false);
+  }
+  std::printf("group sub-steps: %llu global steps grouped, %llu not\n",
+              (unsigned long long) steps[1], (unsigned long long) steps[0]);
+  check_true("group sub-steps: far fewer global steps", 20 * steps[1] < steps[0]);
+}
+
 int main()
 {
+  test_group_substeps();
   test_pack_unpack();
   test_non_finite_force();
   test_contact_deposit_on_electrode();
