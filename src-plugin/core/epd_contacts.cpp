@@ -92,6 +92,7 @@ void Integrator::add_pair_contact(const NearPair &p, double **x, double r, doubl
   // Brownian particles reflect off contacts that do not adhere (see epd::Contact).
   const bool brownian = settings.temperature > 0.0;
   const int i = p.i, j = p.j;
+  if (lone[i] == 2) return;    // a group's contacts: its own sub-steps
   const bool deposit = freeze && is_frozen(status[j]) && is_deposited(status[j]);
   if (!contact_partner(i, j) && !deposit) return;
   const bool pair = is_free(status[j]);
@@ -152,7 +153,7 @@ void Integrator::add_wall_contacts()
   const bool freeze = settings.freeze;
   const bool brownian = settings.temperature > 0.0;
   for (int i = 0; i < scene.nlocal; i++) {
-    if (!is_free(status[i])) continue;
+    if (!is_free(status[i]) || lone[i] == 2) continue;
     for (const Electrode &w : field->walls) {
       // An electrode is a candidate of every atom that a step can bring to it: no displacement
       // exceeds max_move (a longer one is shortened along itself).
