@@ -1,8 +1,8 @@
 """Sub-steps of small isolated groups (fix epd/integrate substep_group N), as a user runs them.
 
 * in.paper_epd (100 particles, R 1-50 um, unequal radii), seeds 1 and 3 with substep_group 64:
-  full deposition, deposition times within 1e-3 of the
-  same scene on global steps (substep_group 1, the default), in fewer global steps;
+  full deposition, deposition times within 1e-3 of the same scene on global steps
+  (substep_group 1, the default) at xfrac / 10, in fewer global steps;
 * the cluster scene of test_integrate (four chains of five unequal spheres), each chain on one
   of two ranks: with substep_group 64, 1 and 2 ranks agree to round-off (1e-10), and groups
   converge like global steps (a group spanning two ranks takes the global step instead);
@@ -55,15 +55,18 @@ def compare_logs(a, b, tol):
 
 @pytest.mark.parametrize("seed", [1, 3])
 def test_paper_scene_groups_match_global_steps(seed, workdir):
+    """The issue's accuracy target with groups: deposition times within 1e-3 of global steps at
+    xfrac / 10 (as without groups), in fewer global steps than without groups."""
     logs, steps = {}, {}
-    for group in (1, 64):
-        wd = workdir / f"group{group}"
-        res = run(paper_deck(group), wd, seed=seed, ndump=0, nthermo=100000)
-        logs[group] = read_deposition_log(wd / "deposition.log")
-        steps[group] = steps_of(res)
-        assert len(logs[group]) == 100
-    compare_logs(logs[64], logs[1], 1e-3)
-    assert steps[64] < steps[1], steps
+    for group, xfrac in ((1, 0.01), (64, 0.01), (1, 0.001)):
+        wd = workdir / f"group{group}_{xfrac}"
+        res = run(paper_deck(group), wd, seed=seed, ndump=0, nthermo=100000, xfrac=xfrac)
+        logs[group, xfrac] = read_deposition_log(wd / "deposition.log")
+        steps[group, xfrac] = steps_of(res)
+        assert len(logs[group, xfrac]) == 100
+    compare_logs(logs[64, 0.01], logs[1, 0.001], 1e-3)
+    compare_logs(logs[1, 0.01], logs[1, 0.001], 1e-3)
+    assert steps[64, 0.01] < steps[1, 0.01], steps
 
 
 def cluster_deck(group: int, xfrac: float) -> str:
