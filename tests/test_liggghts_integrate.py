@@ -9,7 +9,7 @@
   on the same number of ranks (measured: identical), and those of the LAMMPS deck as it is
   (newton on) within PAPER_RTOL, the scale of the scene's discretisation error (`epd report`:
   5.5e-4 at xfrac 0.01 against 0.001; measured 1.9e-4). By default 1 and 2 ranks agree to the
-  last bits only (measured 1.3e-7: the pair styles sum forces, and the solver its dot products,
+  last bits only (measured 1.7e-5, median 3e-10: the pair styles sum forces, and the solver its dot products,
   in an order that depends on the decomposition); with `reproducible yes` they are the same bits
   (the issue's 1e-8; measured: identical), and equal to the LAMMPS plugin's run with
   `reproducible yes` on 1 and on 2 ranks.
