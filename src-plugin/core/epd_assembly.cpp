@@ -195,10 +195,13 @@ void Integrator::assemble_start()
 {
   grow_scratch();
   set_states();
-  // The owners' positions on the ghosts too, for the periodic images of contact_lines().
-  for (int i = 0; i < scene.nlocal; i++)
-    for (int d = 0; d < 3; d++) xowner[i][d] = scene.x[i][d];
-  host->forward(xowner.flat(), 3);
+  // The owners' positions on the ghosts too, for the periodic images of contact_lines() (read
+  // only along a periodic dimension).
+  if (scene.period[0] > 0.0 || scene.period[1] > 0.0 || scene.period[2] > 0.0) {
+    for (int i = 0; i < scene.nlocal; i++)
+      for (int d = 0; d < 3; d++) xowner[i][d] = scene.x[i][d];
+    host->forward(xowner.flat(), 3);
+  }
   find_near_pairs();
   find_held();
   find_lone();

@@ -45,6 +45,18 @@ void adaptive(epd_test::SerialScene &s, double xfrac)
   s.core.settings.dtmax = 1e3;
 }
 
+// Paper lubrication (Eq 17) and van der Waals (A_H 5e-20 J) between every pair, gap floor hmin.
+void lubricated_and_attracting(epd_test::SerialScene &s)
+{
+  s.laws.vdw_on = s.laws.lubrication_on = true;
+  s.laws.lubrication.viscosity = mu;
+  s.laws.lubrication.gap_floor = hmin;
+  epd::TypePairLaws &law = s.laws.at(1, 1);
+  law.lubricated = law.attracts = true;
+  law.vdw.hamaker = 5e-20;
+  law.vdw.gap_floor = hmin;
+}
+
 // Runs until atom 0 deposits (or max_steps).
 void run_to_deposit(epd_test::SerialScene &s, int max_steps)
 {
@@ -93,13 +105,7 @@ void test_held_doublet()
     epd_test::SerialScene s;
     prepare(s, false, true);
     adaptive(s, 0.01);
-    s.laws.vdw_on = s.laws.lubrication_on = true;
-    s.laws.lubrication.viscosity = mu;
-    s.laws.lubrication.gap_floor = hmin;
-    epd::TypePairLaws &law = s.laws.at(1, 1);
-    law.lubricated = law.attracts = true;
-    law.vdw.hamaker = 5e-20;
-    law.vdw.gap_floor = hmin;
+    lubricated_and_attracting(s);
     const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
     const double e = with_field ? 1.0 : 0.0;
     s.add_atom({0, r1 + r2 + hmin, 0}, {0, 0, 0}, r1, sphere_mass(r1), {-e * g1 * vinf, 0, 0});
@@ -241,13 +247,7 @@ void test_group_substeps()
     adaptive(s, grouped ? 0.01 : 0.002);
     s.core.settings.freeze = true;
     s.core.settings.group_size = grouped ? 8 : 1;
-    s.laws.vdw_on = s.laws.lubrication_on = true;
-    s.laws.lubrication.viscosity = mu;
-    s.laws.lubrication.gap_floor = hmin;
-    epd::TypePairLaws &law = s.laws.at(1, 1);
-    law.lubricated = law.attracts = true;
-    law.vdw.hamaker = 5e-20;
-    law.vdw.gap_floor = hmin;
+    lubricated_and_attracting(s);
     auto field_force = [](double r) {
       return std::vector<double>{-epd::stokes_resistance(mu, r) * vinf, 0, 0};
     };
