@@ -28,25 +28,24 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
   double **x = scene.x;
   double **v = scene.v;
   const int nlocal = scene.nlocal;
-
-  // Pass 1 with the resistances at the start of the step; pass 2 with those at its midpoint,
-  // which makes the position-dependent lubrication second order in the step.
   const bool brownian = settings.temperature > 0.0;
-  if (brownian) brownian_forces(dt);
-  advance_free(dt, false);
-  if (resistance_varies()) {
-    for (int i = 0; i < nlocal; i++) {
-      const double scale = is_free(status[i]) ? 0.5 : (is_prescribed(status[i]) ? 0.5 * dt : 0.0);
-      for (int d = 0; d < 3; d++) half[i][d] = scale * (is_free(status[i]) ? disp[i][d] : v[i][d]);
-    }
-    host->forward(half.flat(), 3);
-    const int nall = nlocal + scene.nghost;
-    for (int i = 0; i < nall; i++)
-      for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
-    assemble(xmid.rows(), true);
-    if (brownian) add_brownian_forces();    // Fixman's midpoint: x_n's force, x*'s mobility
-    advance_free(dt, true);
+
+  // A contact solve fails on an active set whose constraints contradict each other (a cluster
+  // jammed by the step's large displacements: MINRES stalls, or the active set cycles). Its
+  // result is not a motion; the step is retaken 8 times shorter from the start-of-step system,
+  // where the displacements, and the contacts that they open and close, are smaller, up to
+  // max_retakes times (a set that contradicts itself at any step, as redundant contacts with
+  // unequal gaps, then takes the last step with the active set only growing: see StepSolver).
+  // What the next steps may grow is capped (doubling per step), so that they do not fail too.
+  constexpr int max_retakes = 3;
+  retakes_last = 0;
+  while (!solve_step(dt, retakes_last < max_retakes)) {
+    dt = std::max(settings.dtmin, 0.125 * dt);
+    retakes_last++;
+    assemble(scene.x, false);
   }
+  dt_taken = dt;
+  retake_cap = retakes_last > 0 ? dt : 2.0 * retake_cap;
 
   advance_lone(dt, t_start, events);
   advance_groups(dt, t_start, events);
@@ -80,6 +79,37 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
       for (int d = 0; d < 3; d++) scene.omega[i][d] = 0.0;
     }
   }
+}
+
+// Predictor and corrector passes of the coupled solve over dt: false if a solve failed and the
+// step is to be retaken shorter (may_retake, with adapt, above dtmin).
+bool Integrator::solve_step(double dt, bool may_retake)
+{
+  double **x = scene.x;
+  double **v = scene.v;
+  const int nlocal = scene.nlocal;
+  solver.stop_on_failure = may_retake && settings.adapt && dt > settings.dtmin;
+  // Pass 1 with the resistances at the start of the step; pass 2 with those at its midpoint,
+  // which makes the position-dependent lubrication second order in the step.
+  const bool brownian = settings.temperature > 0.0;
+  if (brownian) brownian_forces(dt);
+  advance_free(dt, false);
+  if (solver.failed && solver.stop_on_failure) return false;
+  if (resistance_varies()) {
+    for (int i = 0; i < nlocal; i++) {
+      const double scale = is_free(status[i]) ? 0.5 : (is_prescribed(status[i]) ? 0.5 * dt : 0.0);
+      for (int d = 0; d < 3; d++) half[i][d] = scale * (is_free(status[i]) ? disp[i][d] : v[i][d]);
+    }
+    host->forward(half.flat(), 3);
+    const int nall = nlocal + scene.nghost;
+    for (int i = 0; i < nall; i++)
+      for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
+    assemble(xmid.rows(), true);
+    if (brownian) add_brownian_forces();    // Fixman's midpoint: x_n's force, x*'s mobility
+    advance_free(dt, true);
+    if (solver.failed && solver.stop_on_failure) return false;
+  }
+  return true;
 }
 
 void Integrator::remember_step()

@@ -32,7 +32,8 @@ enum LimitKind {
   LIMIT_PAIR,
   LIMIT_STIFFNESS,
   LIMIT_SLIDE,
-  LIMIT_BROWNIAN
+  LIMIT_BROWNIAN,
+  LIMIT_RETAKE    // growing back after a step retaken shorter
 };
 
 // Per-atom 3-vectors over local + ghost atoms, contiguous (forward-communicable as one array)
@@ -71,8 +72,11 @@ class Integrator {
   // The adaptive step (collective, clamped to [dtmin, dtmax]); sets limit_tag and limit_kind.
   double choose_step(bool at_run_start);
   // One step of dt from t_start (step number `step`, the key of the random numbers): new
-  // velocities and positions of the integrated atoms, and the step's deposition events.
+  // velocities and positions of the integrated atoms, and the step's deposition events. With
+  // adapt, a step whose contact solve fails is retaken shorter (down to dtmin): step_taken()
+  // is the step that was taken, which the host must then apply to its clock.
   void advance(double dt, double t_start, std::uint64_t step, std::vector<DepositionEvent> &events);
+  double step_taken() const { return dt_taken; }
   // After assemble_start() at the end of a step: the step history of the next stiffness estimate.
   void remember_step();
 
@@ -86,6 +90,7 @@ class Integrator {
   double active_contacts() const { return solver.nactive; }
   int solver_sweeps() const { return solver.sweeps; }
   double substeps() const { return substeps_last; }
+  int retakes() const { return retakes_last; }
   double memory_usage() const;
 
  private:
@@ -149,6 +154,9 @@ class Integrator {
   int limit_kind = LIMIT_NONE;
   double last_clamped = 0.0;
   double substeps_last = 0.0;
+  int retakes_last = 0;            // times the last step was retaken shorter
+  double dt_taken = 0.0;           // the last step as taken
+  double retake_cap = HUGE_VAL;    // bound on the next step after a retake (doubles per step)
 
   bool resistance_varies() const;
   void grow_scratch();
@@ -183,6 +191,7 @@ class Integrator {
   double step_limit(bool at_run_start);
   void follow_captures();
   // the step (epd_advance.cpp)
+  bool solve_step(double dt, bool may_retake);
   void advance_free(double dt, bool corrector);
   void brownian_forces(double dt);
   void add_brownian_forces();

@@ -118,6 +118,7 @@ double Integrator::step_limit(bool at_run_start)
   };
 
   follow_captures();
+  if (retake_cap < HUGE_VAL) consider(2.0 * retake_cap, 0, LIMIT_RETAKE);
   double **v = vbound.rows();    // from here on the bounds follow vbound
   const double skin = scene.skin;
   for (int i = 0; i < scene.nlocal; i++) {

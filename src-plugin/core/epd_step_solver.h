@@ -87,6 +87,12 @@ class StepSolver {
   int maxiter = 2000;
   int max_sweeps = 40;          // active-set sweeps
   bool reproducible = false;    // exact global dot products (epd_exact_sum.h)
+  // A solve fails when MINRES stalls above fail_residual (an active set whose constraints
+  // contradict each other, as in a jammed cluster) or the active set still changes after
+  // max_sweeps. With stop_on_failure the solve then ends at once (its caller retakes the step
+  // shorter); otherwise the active set only grows from there (see advance()).
+  double fail_residual = 1e-6;
+  bool stop_on_failure = false;
 
   // diagnostics of the last call
   int iterations = 0;       // MINRES iterations, summed over the sweeps
@@ -94,6 +100,7 @@ class StepSolver {
   double residual = 0.0;    // relative residual of the last solve
   double nactive = 0.0;     // active contacts (global)
   double nsystem = 0.0;     // atoms in the coupled system (global)
+  bool failed = false;      // the last solve failed (see fail_residual)
 
   double memory_usage() const;    // bytes of its per-atom and per-contact arrays
 
@@ -312,6 +319,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   iterations = 0;
   sweeps = 0;
   residual = 0.0;
+  failed = false;
 
   double ncontact = (double) contacts.size(), ncoupling = (double) couplings.size();
   double counts[2] = {ncontact, ncoupling};
@@ -423,6 +431,9 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     nsystem = nsys[0];
     nactive = nsys[1];
     if (nsystem > 0.0) minres(host);
+    // (residual and sweeps are global: every rank decides alike)
+    failed = failed || residual > fail_residual || !may_release;
+    if (failed && stop_on_failure) return;
     for (int i : system_) solved_[i] = 1;
     for (int k : active_) contacts[k].lambda = x_.l[k];
 

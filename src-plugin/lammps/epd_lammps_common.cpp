@@ -74,7 +74,14 @@ void LammpsHost::forward_comm(LAMMPS *lmp, Fix *fix, int width)
 // As fix dt/reset.
 void LammpsHost::change_dt(LAMMPS *lmp, double dt)
 {
-  lmp->update->update_time();
+  lmp->update->update_time();    // the clock up to now with the old step
+  retake_dt(lmp, lmp->update->atime, dt);
+}
+
+void LammpsHost::retake_dt(LAMMPS *lmp, double t_end, double dt)
+{
+  lmp->update->atime = t_end;
+  lmp->update->atimestep = lmp->update->ntimestep;
   lmp->update->dt = dt;
   lmp->update->dt_default = 0;
   if (lmp->force->pair) lmp->force->pair->reset_dt();

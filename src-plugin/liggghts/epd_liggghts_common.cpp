@@ -91,7 +91,14 @@ void LiggghtsHost::forward_comm(LAMMPS *lmp, Fix *fix, int)
 // As LIGGGHTS's fix dt/reset (3.8 has no Update::dt_default nor Output::reset_dt).
 void LiggghtsHost::change_dt(LAMMPS *lmp, double dt)
 {
-  lmp->update->update_time();
+  lmp->update->update_time();    // the clock up to now with the old step
+  retake_dt(lmp, lmp->update->atime, dt);
+}
+
+void LiggghtsHost::retake_dt(LAMMPS *lmp, double t_end, double dt)
+{
+  lmp->update->atime = t_end;
+  lmp->update->atimestep = lmp->update->ntimestep;
   lmp->update->dt = dt;
   if (lmp->force->pair) lmp->force->pair->reset_dt();
   for (int i = 0; i < lmp->modify->nfix; i++) lmp->modify->fix[i]->reset_dt();

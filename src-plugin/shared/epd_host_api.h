@@ -47,6 +47,8 @@ struct Api {
   static void forward_comm(LMP *lmp, LAMMPS_NS::Fix *fix, int width);
   // A new time step for the rest of the run, as fix dt/reset changes it.
   static void change_dt(LMP *lmp, double dt);
+  // The current step, already begun, is dt long and ends at time t_end (a step retaken shorter).
+  static void retake_dt(LMP *lmp, double t_end, double dt);
 };
 
 }    // namespace epd_host

@@ -54,7 +54,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     this->scalar_flag = 1;
     this->extscalar = 0;
     this->vector_flag = 1;
-    this->size_vector = 11;
+    this->size_vector = 12;
     this->extvector = 0;
     this->global_freq = 1;
     this->peratom_flag = 1;

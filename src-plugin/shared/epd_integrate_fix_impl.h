@@ -114,6 +114,11 @@ void IntegrateFix<HostFix, Api, Styles>::initial_integrate(int)
   std::vector<epd::DepositionEvent> events;
   bind();
   core.advance(dt, t_start, (std::uint64_t) update->ntimestep, events);
+  // A step retaken shorter (a failed contact solve): the clock ends this step at its real end.
+  if (core.step_taken() != dt) {
+    Api::retake_dt(this->lmp, t_start + core.step_taken(), core.step_taken());
+    dt_next = core.step_taken();
+  }
   record_events(events);
 }
 
@@ -223,8 +228,10 @@ double IntegrateFix<HostFix, Api, Styles>::compute_vector(int n)
       return (double) core.solver_sweeps();
     case 9:
       return core.substeps();
-    default:
+    case 10:
       return count_resting();
+    default:
+      return (double) core.retakes();
   }
 }
 

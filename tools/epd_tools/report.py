@@ -18,6 +18,9 @@ Reference cases (numbers as in the issue)
      per-particle deposition times against a run at a 10x smaller xfrac; one more run with the
      accurate resistances (`-var resistance accurate`) gives the change of the deposition
      times against the paper's Eqs 17, 19 (row "4 paper scene, accurate resistances").
+  5  the 10k polydisperse scene (inputs/in.polydisperse_10k, 10,000 particles at 100 per mm^3)
+     to full deposition: error = largest relative error of the deposition times against a run
+     at a 4x smaller xfrac; --quick: the same concentration with 1,000 particles.
 
 Every run is a LAMMPS deck from inputs/ driven with -var overrides in DIR/work/...; the loop
 time is LAMMPS's "Loop time".  Outputs: DIR/report.csv, DIR/report.md, DIR/work_precision.png.
@@ -38,6 +41,7 @@ from pathlib import Path
 from .report_cases import case1, case2, case3
 from .report_common import ERROR_FLOOR, OPTIONS, PAPER, V_INF, Row, fmt_steps
 from .report_scene import case4
+from .report_tenk import case5
 from .runner import BIN, REPO
 
 BENCH_CASE1_ERROR = 1e-6
@@ -45,6 +49,7 @@ BENCH_CASE2_ERROR = 1e-3
 BENCH_CASE2_STEPS = 1000
 BENCH_CASE4_WALL = 60.0
 BENCH_CASE1_RATIO = 100.0
+CASES = {1: case1, 2: case2, 3: case3, 4: case4, 5: case5}
 CSV_HEADER = ["case", "scheme", "parameter", "steps", "loop_time_s", "error", "parameter_name",
               "status", "note"]
 
@@ -179,10 +184,12 @@ def plot(rows: list[Row], path: Path) -> None:
     from matplotlib.ticker import NullFormatter
 
     titles = {1: "1: free speed-up (Eq 24)", 2: "2: approach to the electrode",
-              3: "3: head-on approach (a: lubrication, b: + vdW)", 4: "4: paper EPD scene"}
-    fig, axes = plt.subplots(2, 2, figsize=(12, 9))
+              3: "3: head-on approach (a: lubrication, b: + vdW)", 4: "4: paper EPD scene",
+              5: "5: polydisperse 10k scene"}
+    fig, axes = plt.subplots(2, 3, figsize=(17, 9))
+    axes.flat[-1].axis("off")
     styles = {"explicit": "o-", "fixed": "s-", "adapt": "^-"}
-    for panel, ax in zip((1, 2, 3, 4), axes.flat):
+    for panel, ax in zip(sorted(titles), axes.flat):
         sel = [r for r in rows if r.panel == panel]
         series: dict[str, list[Row]] = {}
         for r in sel:
@@ -267,12 +274,11 @@ def run_report(out: Path, quick: bool, cases: list[int], quiet: bool = False) ->
               flush=True)
 
     rows: list[Row] = []
-    funcs = {1: case1, 2: case2, 3: case3, 4: case4}
     timings = {}
     for c in cases:
         print(f"epd report: case {c} ({'quick' if quick else 'full'})", flush=True)
         t0 = time.perf_counter()
-        rows += funcs[c](out, quick, log)
+        rows += CASES[c](out, quick, log)
         timings[c] = time.perf_counter() - t0
     total = time.perf_counter() - start
     bench = benchmarks(rows)
@@ -306,9 +312,9 @@ def run_report(out: Path, quick: bool, cases: list[int], quiet: bool = False) ->
 
 def parse_cases(text: str) -> list[int]:
     cases = sorted({int(c) for c in text.split(",") if c.strip()})
-    bad = [c for c in cases if c not in (1, 2, 3, 4)]
+    bad = [c for c in cases if c not in CASES]
     if bad or not cases:
-        raise SystemExit(f"epd report: --cases takes numbers from 1,2,3,4, got {text!r}")
+        raise SystemExit(f"epd report: --cases takes numbers from 1,2,3,4,5, got {text!r}")
     return cases
 
 
@@ -328,7 +334,8 @@ def register(subparsers) -> None:
                         "(default runs/report)")
     p.add_argument("--quick", action="store_true",
                    help="reduced ladders for CI smoke tests (under 60 s)")
-    p.add_argument("--cases", default="1,2,3,4", help="reference cases to run (default 1,2,3,4)")
+    p.add_argument("--cases", default="1,2,3,4,5",
+                   help="reference cases to run (default 1,2,3,4,5)")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress bars (there are none without a terminal either)")
     p.set_defaults(func=cmd_report)

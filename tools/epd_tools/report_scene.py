@@ -177,7 +177,8 @@ def scene_status(res: LmpRun, dep: dict) -> str:
                      f"lubricated free pairs (f_integ[4]) {th['f_integ[4]'][-1]:.0f}")
             if "f_integ[6]" in th:
                 kinds = {1: "neighbour skin", 2: "electrode gap", 3: "pair gap or capture",
-                         4: "stiffness", 5: "held pair turning"}
+                         4: "stiffness", 5: "held pair turning", 6: "Brownian diffusion",
+                         7: "growing back after a retaken step"}
                 kind = th["f_integ[6]"][tail].astype(int)
                 who = th["f_integ[5]"][tail].astype(int)
                 k_mode = int(np.bincount(kind).argmax())

@@ -1,0 +1,64 @@
+"""A step whose contact solve fails is retaken shorter (fix epd/integrate with adapt).
+
+The regression scene: `inputs/in.paper_epd -var seed 13 -var deposit contact` in its rest phase
+(every particle deposited in one monolayer on the electrode, the layer coarsening under the van
+der Waals attraction), at step 44,500 (t = 2.75e6 s). About 190 steps later the adaptive step
+grows to 357 s; in that step a held sphere is pulled by an uncancelled attraction of 1e-7 N
+(1e7 times the field force) along its contacts, the active set that its displacement opens and
+closes contradicts itself, MINRES stalls at its cap, and the solve's result launched a 43-um
+sphere off the electrode (46 um in one step, against the field) and set dozens of others
+sliding at 0.5-1.9 v_inf; in the full run the step then fell to dtmin and LAMMPS lost atoms.
+The step is now retaken 8 times shorter, and the clock follows the step taken.
+
+The fixture is the restart file that `inputs/in.paper_epd -var seed 13 -var deposit contact`
+writes at step 44,500 with `restart 500` added before its `run` (each restart write reneighbours
+and so changes the round-off of the run: the file is that run's).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lammps_runner import read_dump, run_lammps
+from test_decks import deck_text
+
+FIXTURE = Path(__file__).resolve().parent / "data" / "paper_seed13_contact_step44500.restart"
+V_INF = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3        # Eq 3 with the deck's parameters
+
+
+def resumed_paper_deck() -> str:
+    """in.paper_epd with its system section (box, atoms) replaced by the fixture's restart,
+    and the solver's diagnostics, retakes included, in the thermo output."""
+    text = deck_text("paper_epd")
+    start = text.index("units           si")
+    end = text.index("# ---------------------------------------------------------------- interactions")
+    text = text[:start] + f"newton ${{newton}}\nread_restart {FIXTURE}\ncomm_modify vel yes\n" + text[end:]
+    lines = text.splitlines()
+    k = next(i for i, line in enumerate(lines) if line.startswith("thermo_style"))
+    lines[k:k + 2] = ["thermo_style custom step time dt f_integ[2] f_integ[9] f_integ[12] f_epd[13]"]
+    return "\n".join(lines) + "\n"
+
+
+def test_failed_contact_solve_is_retaken(workdir):
+    res = run_lammps(resumed_paper_deck(), workdir, timeout=240,
+                     args=("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
+                           "-var", "nthermo", "1", "-var", "maxsteps", "250"))
+    assert res.returncode == 0 and not res.error_lines, res.error_lines
+    th = res.thermo()
+    retakes = th["f_integ[12]"]
+    assert retakes.sum() >= 1, "the scene no longer has a failing solve: regenerate the fixture"
+    # The clock: a step retaken r times lasted dt / 8^r, dt the step chosen before it.
+    dt_taken = np.diff(th["Time"])
+    expected = th["Dt"][:-1] * 0.125 ** retakes[1:]
+    # (to the round-off of the times printed, 2.7e6 s to 17 digits)
+    ulps = np.abs(dt_taken - expected) / np.spacing(th["Time"][1:])
+    assert ulps.max() <= 4.0, ulps.max()
+    # Every particle stays in the monolayer on the electrode, restructuring slowly.
+    assert np.all(th["f_epd[13]"] == 100), th["f_epd[13]"].min()
+    (frame,) = read_dump(workdir / "dump.paper_epd.final")
+    speed = np.linalg.norm(np.c_[frame["vx"], frame["vy"], frame["vz"]], axis=1)
+    assert speed.max() < 0.05 * V_INF, speed.max() / V_INF
+    gap = frame["x"] - frame["radius"]
+    assert np.all(gap < 0.1 * frame["radius"]), (gap / frame["radius"]).max()
