@@ -99,3 +99,11 @@ def test_case1_epd_integrate_exact(report):
             and r["scheme"] in ("fixed", "adapt") and r["status"] == "ok"]
     assert rows
     assert all(float(r["error"]) < 1e-12 for r in rows)
+
+
+def test_cases_option_takes_the_10k_scene():
+    """--cases knows case 5 (the 10k scene) and names the valid numbers otherwise."""
+    from epd_tools.report import parse_cases
+    assert parse_cases("5,1") == [1, 5]
+    with pytest.raises(SystemExit, match="1,2,3,4,5"):
+        parse_cases("6")
