@@ -62,3 +62,20 @@ def test_failed_contact_solve_is_retaken(workdir):
     assert speed.max() < 0.05 * V_INF, speed.max() / V_INF
     gap = frame["x"] - frame["radius"]
     assert np.all(gap < 0.1 * frame["radius"]), (gap / frame["radius"]).max()
+
+
+def test_retaken_step_is_the_same_on_two_ranks(workdir):
+    """With `reproducible yes` (newton off) the same scene retakes its first failing step at
+    step 44,965 on 1 and on 2 ranks alike: the failure test reads global numbers only (the
+    solve's residual and sweeps), so every rank retakes together, and the runs stay identical."""
+    args = ("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
+            "-var", "nthermo", "1", "-var", "maxsteps", "500", "-var", "newton", "off",
+            "-var", "reproducible", "yes")
+    finals = []
+    for nprocs in (1, 2):
+        wd = workdir / f"np{nprocs}"
+        res = run_lammps(resumed_paper_deck(), wd, nprocs=nprocs, timeout=400, args=args)
+        assert res.returncode == 0 and not res.error_lines, res.error_lines
+        assert res.thermo()["f_integ[12]"].sum() >= 1
+        finals.append((wd / "dump.paper_epd.final").read_bytes())
+    assert finals[0] == finals[1]
