@@ -172,6 +172,10 @@ BAD_INTEGRATE = [
      "(found 0)"),
     (FIELD, "fix i all epd/integrate reproducible maybe", "Fix epd/integrate reproducible must "
      "be yes or no, got maybe"),
+    (FIELD, "fix i all epd/integrate friction -0.5", "Fix epd/integrate friction must be >= 0, "
+     "got -0.5"),
+    (FIELD, "fix i all epd/integrate deposit freeze friction 0.3", "Fix epd/integrate friction > "
+     "0 requires deposit contact"),
 ]
 
 
@@ -190,3 +194,36 @@ def test_bad_integrate_input_is_a_liggghts_error_naming_the_style(field, command
         errors = [line for line in output.splitlines() if line.startswith("ERROR")]
         assert errors, f"{host} stopped without an ERROR line:\n{output[-2000:]}"
         assert message in errors[0], f"{host}: {errors[0]!r} does not say {message!r}"
+
+
+FRICTION_DECK = """# A sphere at the gap hmin on the electrode, field with a tangential part, friction.
+variable integrator index "epd/integrate adapt 0.05 1e-12 1.0 inertia no deposit contact &
+  friction {friction} hmin 4e-10 log none"
+include common_start.in
+region box block 0 1e-4 0 1e-4 0 1e-4 units box
+create_box 1 box
+create_atoms 1 single 3.0004e-6 5e-5 5e-5 units box
+set atom 1 diameter 6e-6 density 2500
+fix field all epd/field efield 100 40 -30 zeta -1e-3 viscosity 1e-3 permittivity 78 &
+  fluid_density 1000 wall xlo 0 wall_hmin 4e-10
+include common_end.in
+"""
+
+
+@pytest.mark.parametrize("friction", [0.3, 0.6])
+def test_friction_on_the_electrode_as_on_lammps(friction, tmp_path):
+    """deposit contact friction MU on LIGGGHTS: a 3-um sphere held on the electrode, |E_t| / E_n
+    = 0.5, 20 adaptive steps: the same numbers as the LAMMPS plugin (1e-10), sliding along E_t
+    at (1 - 2 MU) v_inf,t (MU 0.3) or sticking (MU 0.6, tangential velocity 0 to round-off)."""
+    frames = {}
+    for host in ("liggghts", "lammps"):
+        work = tmp_path / host
+        work.mkdir()
+        (work / "in.friction").write_text(FRICTION_DECK.format(friction=friction))
+        run_deck(host, "in.friction", work, steps=20, dump_every=20)
+        frames[host] = final_frame(work)
+    assert_close(frames["liggghts"], frames["lammps"], STATE, what="friction")
+    vinf_t = 8.8541878128e-12 * 78 * -1e-3 * np.array([40.0, -30.0]) / 1e-3    # Eq 3
+    want = max(0.0, 1.0 - 2.0 * friction) * vinf_t
+    got = np.array([frames["liggghts"]["vy"][0], frames["liggghts"]["vz"][0]])
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(vinf_t).max())

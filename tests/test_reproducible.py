@@ -10,10 +10,10 @@ summed over ranks as integers): every step then gives the same bits on any numbe
 Each scene here makes the order matter where it acts: 40 spheres of R = 1-8 um at a few per cent
 solids near the electrode, flocculating under van der Waals attraction (atoms with three or more
 partners in reach, held clusters and lubricated pairs across the rank cut at x = 30 um), with
-deposit freeze, deposit contact, and Brownian motion. 1 and 2 ranks must give identical final
-positions, velocities and deposition times. The physics is the same: the paper scene's
-deposition times with and without `reproducible` agree to 1e-6. The bad-input cases give the
-LAMMPS error naming the style.
+deposit freeze, deposit contact (frictionless and with friction 0.3), and Brownian motion. 1 and
+2 ranks must give identical final positions, velocities and deposition times. The physics is the
+same: the paper scene's deposition times with and without `reproducible` agree to 1e-6. The
+bad-input cases give the LAMMPS error naming the style.
 """
 
 from __future__ import annotations
@@ -69,6 +69,8 @@ def run_scene(workdir, nprocs, *, deposit="freeze", extra="", nsteps=600, newton
 SCENES = {
     "freeze": dict(deposit="freeze"),
     "contact": dict(deposit="contact"),
+    "contact_friction": dict(deposit="contact", extra="friction 0.3"),
+    "brownian_friction": dict(deposit="contact", extra="temperature 300 seed 4242 friction 0.3"),
     "brownian": dict(deposit="contact", extra="temperature 300 seed 4242"),
 }
 
@@ -85,7 +87,7 @@ def test_two_ranks_give_the_bits_of_one(scene, tmp_path):
     assert moved > 1e-7, "nothing moved"
     for col in ("x", "y", "z", "vx", "vy", "vz", "f_int"):
         assert np.array_equal(one[col], two[col]), f"{scene}: {col} differs on 2 ranks"
-    assert th["f_int"][-1] >= 1 or scene == "brownian", "nothing deposited"
+    assert th["f_int"][-1] >= 1 or scene.startswith("brownian"), "nothing deposited"
 
 
 @pytest.mark.parametrize("nprocs", [1, 2])

@@ -121,8 +121,10 @@ void Integrator::add_pair_contact(const NearPair &p, double **x, double r, doubl
                                   radius[i], radius[j]);
   const double hold = radius[i] + radius[j] + std::min(gap0, hmin);
   c.closing = hold - (c.n[0] * del0[0] + c.n[1] * del0[1] + c.n[2] * del0[2]);
-  if (!pair)
+  if (!pair) {
     c.partner_vn = c.n[0] * scene.v[j][0] + c.n[1] * scene.v[j][1] + c.n[2] * scene.v[j][2];
+    for (int d = 0; d < 3; d++) c.partner_v[d] = scene.v[j][d];
+  }
   // (both copies of a pair decide it on the same bits)
   c.touching = pair ? gap0 <= 1.5 * hmin && contact_holds(i, j, gap0) : p.touching;
   c.if_held = deposit;

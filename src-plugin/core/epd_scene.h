@@ -190,6 +190,7 @@ struct IntegrateSettings {
   int group_size = 1;            // ... and of isolated groups of up to this many (1: none)
   bool catch_captures = true;    // a capture ends within one step (see step_limit)
   double max_move = HUGE_VAL;    // largest displacement per step (m)
+  double friction = 0.0;         // Coulomb friction coefficient of the contacts (deposit contact)
   // The same bits on any number of ranks: exact global sums in the solve (epd_exact_sum.h) and
   // the EPD pair styles' forces summed per atom in the order of the partners' positions.
   bool reproducible = false;

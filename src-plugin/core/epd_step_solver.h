@@ -18,7 +18,14 @@
 
    Internal forces of a held cluster then cancel exactly: its members move with the constrained
    velocity (a doublet of any radii in a uniform field moves at v_inf, with no field it stays at
-   rest), and the velocities stored are the constrained ones. */
+   rest), and the velocities stored are the constrained ones.
+
+   Coulomb friction (friction > 0) acts on the relative tangential velocity of every active
+   contact, with the load N = lambda + adhesion (the normal reaction, which the adhesion presses
+   on): a sticking contact adds two rows T_c v = T_c v_partner (tangential multipliers free), a
+   slipping one the force mu N against its slip as a fixed force on the right-hand side. A stick
+   whose multipliers exceed mu N slips; a slip that stops or turns back sticks; the slip force
+   follows the new load and direction until they hold (a second loop around the active set). */
 
 #ifndef EPD_STEP_SOLVER_H
 #define EPD_STEP_SOLVER_H
@@ -69,6 +76,8 @@ struct Contact {
   double partner_vn = 0.0;    // Fixed: normal velocity n.v_j of the partner (m/s)
   double adhesion = 0.0;      // attraction (N) already in the explicit forces along -n
   double lambda = 0.0;        // net normal force on i along n (N), >= -adhesion while active
+  // Fixed: the partner's velocity (m/s), the target of a sticking contact's tangential rows
+  double partner_v[3] = {0.0, 0.0, 0.0};
   // Restitution of the contact's impulse: 0 stops at hmin (Moreau-Jean); 1 reflects the overshoot
   // (an elastic wall for Brownian particles without adhesion: stopping there would leave a
   // spurious density at hmin, where the mobility is least and the noise cannot carry it off).
@@ -79,18 +88,45 @@ struct Contact {
   // copy on the side of the higher ID (n, na reversed; closing, adhesion, lambda the same bits)
   // is the mirror: global sums and counts leave it out.
   bool mirror = false;
+  // Friction (StepSolver::friction > 0): a tangential basis t of the contact plane (the mirror's
+  // is negated, so that both copies see the same components), the state, and the tangential
+  // force on i in that basis (N): the multipliers while sticking, mu N against the slip while
+  // slipping.
+  bool slipping = false;
+  double t[2][3] = {{0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
+  double tangential[2] = {0.0, 0.0};
 };
+
+// An orthonormal basis t of the plane normal to the unit vector m (t[0] x t[1] = m): exact axes
+// for an axis m (an electrode).
+inline void tangent_basis(const double m[3], double t[2][3])
+{
+  int a = 0;    // the axis least along m
+  for (int d = 1; d < 3; d++)
+    if (std::fabs(m[d]) < std::fabs(m[a])) a = d;
+  const int b = (a + 1) % 3, c = (a + 2) % 3;
+  // t0 = e_a x m / |e_a x m|, t1 = m x t0
+  const double norm = std::sqrt(m[b] * m[b] + m[c] * m[c]);
+  t[0][a] = 0.0;
+  t[0][b] = -m[c] / norm;
+  t[0][c] = m[b] / norm;
+  t[1][0] = m[1] * t[0][2] - m[2] * t[0][1];
+  t[1][1] = m[2] * t[0][0] - m[0] * t[0][2];
+  t[1][2] = m[0] * t[0][1] - m[1] * t[0][0];
+}
 
 class StepSolver {
  public:
   double tol = 1e-13;    // MINRES: relative residual in the preconditioner's norm
   int maxiter = 2000;
-  int max_sweeps = 40;          // active-set sweeps
-  bool reproducible = false;    // exact global dot products (epd_exact_sum.h)
+  int max_sweeps = 40;             // active-set sweeps
+  double friction = 0.0;           // Coulomb friction coefficient of the contacts (0: none)
+  int max_friction_sweeps = 30;    // stick-slip sweeps; then the friction state is kept
+  bool reproducible = false;       // exact global dot products (epd_exact_sum.h)
 
   // diagnostics of the last call
   int iterations = 0;       // MINRES iterations, summed over the sweeps
-  int sweeps = 0;           // active-set sweeps
+  int sweeps = 0;           // active-set sweeps (stick-slip sweeps included)
   double residual = 0.0;    // relative residual of the last solve
   double nactive = 0.0;     // active contacts (global)
   double nsystem = 0.0;     // atoms in the coupled system (global)
@@ -116,10 +152,13 @@ class StepSolver {
 
   std::vector<int> system_;                          // local atoms in the coupled system
   std::vector<unsigned char> in_system_, solved_;    // per local atom: in it; solved once
-  std::vector<int> active_;                          // indices of active contacts
-  std::vector<int> rebounded_;                       // ... of contacts with a fixed rebound
+  // Rows of the KKT system's contact part: the normal row of contact k is k, the tangential rows
+  // of a sticking contact k are ncontacts + 2k and + 1 (friction only).
+  std::vector<int> active_;           // active rows (normal, then tangential)
+  std::vector<int> held_;             // indices of active contacts
+  std::vector<int> rebounded_;        // ... of contacts with a fixed rebound
   std::vector<double> gain_;          // per atom (local + ghost): W as xx yy zz xy xz yz
-  std::vector<double> precond_;       // per active contact: 1 / (J W J^T)
+  std::vector<double> precond_;       // per row: 1 / (J W J^T)
   std::vector<double> member_;        // per local atom: in the system
   std::vector<double> geff_;          // explicit force with held adhesion cancelled
   std::vector<double> vel_, disp_;    // per atom (local + ghost), 3 each
@@ -134,6 +173,12 @@ class StepSolver {
   void apply(SolverHost &host, KVec &in, KVec &out);
   void precondition(const KVec &in, KVec &out) const;
   double dot(SolverHost &host, const KVec &a, const KVec &b) const;
+  int contact_of(int row) const
+  {
+    const int n = (int) contacts_->size();
+    return row < n ? row : (row - n) / 2;
+  }
+  bool update_friction(SolverHost &host, double dt);
   void minres(SolverHost &host);
   void gather_system(const unsigned char *is_free);
 };
@@ -143,13 +188,14 @@ class StepSolver {
 inline void StepSolver::resize(KVec &k, int natoms) const
 {
   k.v.resize(3 * (size_t) natoms);
-  k.l.resize(contacts_->size());
+  k.l.resize((friction > 0.0 ? 3 : 1) * contacts_->size());
 }
 
 inline double StepSolver::memory_usage() const
 {
-  double bytes =
-      (double) (system_.capacity() + active_.capacity() + rebounded_.capacity()) * sizeof(int);
+  double bytes = (double) (system_.capacity() + active_.capacity() + held_.capacity() +
+                           rebounded_.capacity()) *
+                 sizeof(int);
   bytes += (double) (in_system_.capacity() + solved_.capacity());
   for (const std::vector<double> *a : {&gain_, &precond_, &member_, &geff_, &vel_, &disp_})
     bytes += (double) a->capacity() * sizeof(double);
@@ -169,7 +215,7 @@ inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) co
       s.add(a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] +
             a.v[3 * i + 2] * b.v[3 * i + 2]);
     for (int c : active_)
-      if (!contacts[c].mirror) s.add(a.l[c] * b.l[c]);
+      if (!contacts[contact_of(c)].mirror) s.add(a.l[c] * b.l[c]);
     std::int64_t words[ExactSum::kWords];
     s.pack(words);
     host.sum_integers(words, ExactSum::kWords);
@@ -181,7 +227,7 @@ inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) co
     s +=
         a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] + a.v[3 * i + 2] * b.v[3 * i + 2];
   for (int c : active_)
-    if (!contacts[c].mirror) s += a.l[c] * b.l[c];
+    if (!contacts[contact_of(c)].mirror) s += a.l[c] * b.l[c];
   host.sum(&s, 1);
   return s;
 }
@@ -196,15 +242,18 @@ inline void StepSolver::apply(SolverHost &host, KVec &in, KVec &out)
     const double pn = c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2];
     for (int d = 0; d < 3; d++) out.v[3 * c.i + d] -= c.beta * pn * c.n[d];
   }
+  const int ncontacts = (int) contacts_->size();
   for (int k : active_) {
-    const Contact &c = (*contacts_)[k];
+    const Contact &c = (*contacts_)[contact_of(k)];
+    // the row's direction: the normal, or a tangent of a sticking contact
+    const double *dir = (k < ncontacts) ? c.n : c.t[(k - ncontacts) % 2];
     const double *vi = &in.v[3 * c.i];
-    double jv = c.n[0] * vi[0] + c.n[1] * vi[1] + c.n[2] * vi[2];
+    double jv = dir[0] * vi[0] + dir[1] * vi[1] + dir[2] * vi[2];
     if (c.kind == ContactKind::Pair) {
       const double *vj = &in.v[3 * c.j];
-      jv -= c.n[0] * vj[0] + c.n[1] * vj[1] + c.n[2] * vj[2];
+      jv -= dir[0] * vj[0] + dir[1] * vj[1] + dir[2] * vj[2];
     }
-    for (int d = 0; d < 3; d++) out.v[3 * c.i + d] -= in.l[k] * c.n[d];
+    for (int d = 0; d < 3; d++) out.v[3 * c.i + d] -= in.l[k] * dir[d];
     out.l[k] = -jv;
   }
 }
@@ -290,11 +339,65 @@ inline void StepSolver::gather_system(const unsigned char *is_free)
 {
   std::fill(member_.begin(), member_.end(), 0.0);
   for (const Coupling &c : *couplings_) member_[c.i] = 1.0;
-  for (const std::vector<int> *list : {&active_, &rebounded_})
+  for (const std::vector<int> *list : {&held_, &rebounded_})
     for (int k : *list) member_[(*contacts_)[k].i] = 1.0;
   system_.clear();
   for (int i = 0; i < nlocal_; i++)
     if (is_free[i] && member_[i] > 0.0) system_.push_back(i);
+}
+
+/* ----------------------------------------------------------------------------------------------
+   One update of the contacts' stick-slip states after a solve (the same decisions on both copies
+   of a pair: their tangential components, loads and relative displacements are the same bits).
+   The load is N = lambda + adhesion, the compressive normal reaction; a sticking contact whose
+   tangential force exceeds mu N slips, with mu N along that force; a slipping one whose relative
+   tangential motion over the step (from the displacements of this solve) stopped or turned along
+   its friction force sticks; otherwise its force is set to mu N against that motion. True if any
+   contact (on any rank) changed more than a relative 1e-9 of mu N.
+------------------------------------------------------------------------------------------------- */
+
+inline bool StepSolver::update_friction(SolverHost &host, double dt)
+{
+  double changes = 0.0;
+  for (int k : held_) {
+    Contact &c = (*contacts_)[k];
+    const double limit = friction * std::max(c.lambda + c.adhesion, 0.0);
+    double *f = c.tangential;
+    if (!c.slipping) {
+      const double force = std::hypot(f[0], f[1]);
+      if (force > limit * (1.0 + 1e-9) + 1e-300) {
+        c.slipping = true;
+        for (int a = 0; a < 2; a++) f[a] *= limit / force;
+        changes += 1.0;
+      }
+      continue;
+    }
+    // relative tangential displacement of the step, in the contact's basis
+    double u[2];
+    const double *di = &disp_[3 * c.i];
+    for (int a = 0; a < 2; a++) {
+      const double *t = c.t[a];
+      u[a] = t[0] * di[0] + t[1] * di[1] + t[2] * di[2];
+      if (c.kind == ContactKind::Pair) {
+        const double *dj = &disp_[3 * c.j];
+        u[a] -= t[0] * dj[0] + t[1] * dj[1] + t[2] * dj[2];
+      } else if (c.kind == ContactKind::Fixed) {
+        u[a] -= dt * (t[0] * c.partner_v[0] + t[1] * c.partner_v[1] + t[2] * c.partner_v[2]);
+      }
+    }
+    const double slip = std::hypot(u[0], u[1]);
+    if (!(slip > 0.0) || u[0] * f[0] + u[1] * f[1] >= 0.0) {
+      c.slipping = false;    // stopped, or moving with its friction force: stick
+      changes += 1.0;
+      continue;
+    }
+    const double g[2] = {-limit * u[0] / slip, -limit * u[1] / slip};
+    if (std::hypot(g[0] - f[0], g[1] - f[1]) > 1e-9 * limit) changes += 1.0;
+    f[0] = g[0];
+    f[1] = g[1];
+  }
+  host.sum(&changes, 1);
+  return changes != 0.0;
 }
 
 inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
@@ -348,8 +451,10 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   // the residuals that take turns with it (r1_, r2_); the others over the local atoms.
   for (auto *k : {&x_, &r1_, &r2_, &y_, &vk_}) resize(*k, nall);
   for (auto *k : {&b_, &w_, &w1_, &w2_}) resize(*k, nlocal);
-  precond_.assign(contacts.size(), 0.0);
-  for (size_t k = 0; k < contacts.size(); k++) {
+  const bool frictional = friction > 0.0;
+  const size_t ncontacts = contacts.size();
+  precond_.assign((frictional ? 3 : 1) * ncontacts, 0.0);
+  for (size_t k = 0; k < ncontacts; k++) {
     Contact &c = contacts[k];
     c.active = c.touching;
     c.lambda = 0.0;
@@ -357,6 +462,20 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     double s = jwj(c.i, c.n);
     if (c.kind == ContactKind::Pair) s += jwj(c.j, c.n);
     precond_[k] = (s > 0.0) ? 1.0 / s : 0.0;
+    if (!frictional) continue;
+    // Both copies of a pair take the basis of the non-mirror's normal (negated on the mirror).
+    c.slipping = false;
+    c.tangential[0] = c.tangential[1] = 0.0;
+    const double m[3] = {c.mirror ? -c.n[0] : c.n[0], c.mirror ? -c.n[1] : c.n[1],
+                         c.mirror ? -c.n[2] : c.n[2]};
+    tangent_basis(m, c.t);
+    for (int a = 0; a < 2; a++) {
+      if (c.mirror)
+        for (int d = 0; d < 3; d++) c.t[a][d] = -c.t[a][d];
+      double st = jwj(c.i, c.t[a]);
+      if (c.kind == ContactKind::Pair) st += jwj(c.j, c.t[a]);
+      precond_[ncontacts + 2 * k + a] = (st > 0.0) ? 1.0 / st : 0.0;
+    }
   }
   constrained.assign(nlocal, 0);
   in_system_.assign(nlocal, 0);
@@ -366,26 +485,36 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   // within as many more sweeps as there are contacts, with every contact that the step would
   // close below hmin held: an active set that cycles never lets a step pass through an
   // electrode or a particle (found by the fuzz suite: 40 sweeps cycling on two ranks).
+  // The stick-slip sweeps do not count towards max_sweeps.
+  int friction_sweeps = 0;
   for (sweeps = 1;; sweeps++) {
-    const bool may_release = sweeps < max_sweeps;
-    active_.clear();
+    const bool may_release = sweeps - friction_sweeps < max_sweeps;
+    held_.clear();
     rebounded_.clear();
-    for (size_t k = 0; k < contacts.size(); k++) {
-      if (contacts[k].active) active_.push_back((int) k);
+    for (size_t k = 0; k < ncontacts; k++) {
+      if (contacts[k].active) held_.push_back((int) k);
       if (contacts[k].rebound != 0.0) rebounded_.push_back((int) k);
     }
+    active_ = held_;
+    if (frictional)
+      for (int k : held_)
+        if (!contacts[k].slipping)
+          for (int a = 0; a < 2; a++) active_.push_back((int) ncontacts + 2 * k + a);
     gather_system(is_free);
 
     // Explicit force with the adhesion of active contacts cancelled, and the constrained atoms.
     std::fill(geff_.begin(), geff_.end(), 0.0);
     std::fill(member_.begin(), member_.end(), 0.0);
     // A rebounded contact's atoms stay in the system (they move by dt v, as when it held).
-    for (const std::vector<int> *list : {&active_, &rebounded_})
+    for (const std::vector<int> *list : {&held_, &rebounded_})
       for (int k : *list) {
         const Contact &c = contacts[k];
         const double *dir = c.active ? c.na : c.n;
         const double force = c.active ? c.adhesion : c.rebound;
         for (int d = 0; d < 3; d++) geff_[3 * c.i + d] += force * dir[d];
+        if (c.active && c.slipping)    // the slip's friction force, fixed for the sweep
+          for (int d = 0; d < 3; d++)
+            geff_[3 * c.i + d] += c.tangential[0] * c.t[0][d] + c.tangential[1] * c.t[1][d];
         member_[c.i] = 1.0;
       }
     for (int i = 0; i < nlocal; i++) {
@@ -413,18 +542,28 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
         b_.v[3 * i + d] = winv_ev[d] + geff_[3 * i + d];
       }
     }
-    for (int k : active_) {
+    for (int k : held_) {
       b_.l[k] = -(contacts[k].closing / dt + contacts[k].partner_vn);
       x_.l[k] = contacts[k].lambda;
     }
+    for (size_t r = held_.size(); r < active_.size(); r++) {    // sticking: T v = T v_partner
+      const int row = active_[r], a = (row - (int) ncontacts) % 2;
+      const Contact &c = contacts[contact_of(row)];
+      b_.l[row] =
+          -(c.t[a][0] * c.partner_v[0] + c.t[a][1] * c.partner_v[1] + c.t[a][2] * c.partner_v[2]);
+      x_.l[row] = c.tangential[a];
+    }
     double nsys[2] = {(double) system_.size(), 0.0};
-    for (int k : active_) nsys[1] += contacts[k].mirror ? 0.0 : 1.0;
+    for (int k : held_) nsys[1] += contacts[k].mirror ? 0.0 : 1.0;
     host.sum(nsys, 2);
     nsystem = nsys[0];
     nactive = nsys[1];
     if (nsystem > 0.0) minres(host);
     for (int i : system_) solved_[i] = 1;
-    for (int k : active_) contacts[k].lambda = x_.l[k];
+    for (int k : held_) contacts[k].lambda = x_.l[k];
+    for (size_t r = held_.size(); r < active_.size(); r++)
+      contacts[contact_of(active_[r])].tangential[(active_[r] - (int) ncontacts) % 2] =
+          x_.l[active_[r]];
 
     // Velocities, then displacements: dt v for constrained atoms, the exponential step under
     // the explicit force plus the lubrication of the neighbours' new velocities otherwise.
@@ -462,6 +601,8 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
         if (may_release && c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30) {
           c.active = false;
           c.lambda = 0.0;
+          c.slipping = false;
+          c.tangential[0] = c.tangential[1] = 0.0;
           changes += 1.0;
         }
         continue;
@@ -481,6 +622,11 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     }
     host.sum(&changes, 1);
     if (changes != 0.0) continue;
+    // The normal active set holds: then the stick-slip states (a sweep cap, then kept).
+    if (frictional && friction_sweeps < max_friction_sweeps && update_friction(host, dt)) {
+      friction_sweeps++;
+      continue;
+    }
     // The active set holds: elastic contacts that pushed now push (1 + e) times as hard, as a
     // fixed force, and the step is solved again (other contacts may close in turn).
     double rebounds = 0.0;

@@ -76,6 +76,8 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
     }
     if (strcmp(key, "deposit") == 0) {
       set.freeze = either(key, iarg + 1, "freeze", "contact");
+    } else if (strcmp(key, "friction") == 0) {
+      set.friction = positive(key, iarg + 1, true);
     } else if (strcmp(key, "hmin") == 0) {
       set.deposit_gap = positive(key, iarg + 1);
     } else if (strcmp(key, "range") == 0) {
@@ -116,6 +118,10 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
   }
   if (set.temperature > 0.0 && !have_seed)
     fail(text(style, " temperature requires the seed keyword"));
+  // A frozen particle cannot slide: friction belongs to the contacts of deposit contact (and
+  // friction 0, none, is accepted with either mode).
+  if (set.friction > 0.0 && set.freeze)
+    fail(text(style, " friction > 0 requires deposit contact (deposit freeze fixes particles)"));
 }
 
 // The deposition log: opened by rank 0 (appending), its header, and one line per event.

@@ -97,15 +97,20 @@ void test_lone_to_electrode()
 // Two touching spheres of unequal radii (gap hmin along y) held by their van der Waals
 // adhesion, with pair lubrication, deposit contact: with no field they stay at rest; in a
 // uniform field giving each the velocity v_inf alone (Eq 7) the doublet moves at v_inf.
+// With friction (mu 0.5) the same: the doublet's internal forces cancel in the tangential rows too.
 void test_held_doublet()
 {
   const double r1 = 2e-6, r2 = 7e-6;
-  for (bool with_field : {false, true}) {
-    const std::string how = with_field ? " (field)" : " (no field)";
+  for (int run = 0; run < 4; run++) {
+    const bool with_field = run % 2 == 1;
+    const double coefficient = run < 2 ? 0.0 : 0.5;
+    const std::string how = std::string(with_field ? " (field" : " (no field") +
+                            (coefficient > 0.0 ? ", friction)" : ")");
     epd_test::SerialScene s;
     prepare(s, false, true);
     adaptive(s, 0.01);
     lubricated_and_attracting(s);
+    s.core.settings.friction = coefficient;
     const double g1 = epd::stokes_resistance(mu, r1), g2 = epd::stokes_resistance(mu, r2);
     const double e = with_field ? 1.0 : 0.0;
     s.add_atom({0, r1 + r2 + hmin, 0}, {0, 0, 0}, r1, sphere_mass(r1), {-e * g1 * vinf, 0, 0});
@@ -181,6 +186,37 @@ void test_contact_deposit_on_electrode()
   for (int k = 0; k < 20; k++) s.run_step();
   check_close("contact deposit: held at gap hmin", s.x(0)[0] - R, hmin, 1e-6, false);
   check_close("contact deposit: at rest", s.v(0)[0], 0.0, 1e-12 * v, true);
+}
+
+// Coulomb friction (deposit contact, friction mu): a sphere held on the electrode at the gap hmin
+// (no electrode lubrication, overdamped) pressed on with F_n and pushed along the plane with F_t
+// (two components). With mu above F_t / F_n it sticks (tangential velocity 0 to round-off); below,
+// it slides along F_t at (|F_t| - mu F_n) / (6 pi mu_f R), the Stokes resistance of the plane.
+void test_friction_on_electrode()
+{
+  const double R = 3e-6, gamma = epd::stokes_resistance(mu, R);
+  const double fn = gamma * vinf, ft[2] = {0.3 * fn, 0.4 * fn};    // |F_t| / F_n = 0.5
+  for (double coefficient : {0.0, 0.2, 0.45, 0.55, 2.0}) {
+    const std::string how = " (mu " + std::to_string(coefficient).substr(0, 4) + ")";
+    epd_test::SerialScene s;
+    prepare(s, true, false);
+    adaptive(s, 0.01);
+    s.core.settings.inertia = false;
+    s.core.settings.friction = coefficient;
+    s.add_atom({R + hmin, 0, 0}, {0, 0, 0}, R, sphere_mass(R), {-fn, ft[0], ft[1]});
+    s.setup(0.0);
+    for (int k = 0; k < 20; k++) s.run_step();
+    const double slide = std::max(0.5 * fn - coefficient * fn, 0.0) / gamma;    // speed
+    for (int a = 0; a < 2; a++) {
+      const double want = slide * ft[a] / (0.5 * fn);
+      check_close("friction on the electrode: v_" + std::string(a ? "z" : "y") + how, s.v(0)[1 + a],
+                  want, 1e-12 * vinf, true);
+      check_close("friction on the electrode: moved" + std::string(a ? " z" : " y") + how,
+                  s.x(0)[1 + a], want * s.time, 1e-12 * vinf * s.time, true);
+    }
+    check_close("friction on the electrode: held at hmin" + how, s.x(0)[0] - R, hmin, 1e-9, false);
+    check_close("friction on the electrode: v_x" + how, s.v(0)[0], 0.0, 1e-12 * vinf, true);
+  }
 }
 
 // A non-finite explicit force stops the run at once, naming the atom, the term and the step.
@@ -283,6 +319,7 @@ int main()
   test_pack_unpack();
   test_non_finite_force();
   test_contact_deposit_on_electrode();
+  test_friction_on_electrode();
   test_freeze_event_times();
   test_held_doublet();
   test_lone_to_electrode();
