@@ -256,7 +256,8 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     void sum(double *values, int count) override { reduce(values, count, MPI_SUM); }
     void sum_integers(std::int64_t *values, int count) override
     {
-      MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_INT64_T, MPI_SUM, fix->world);
+      if (fix->comm->nprocs > 1)
+        MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_INT64_T, MPI_SUM, fix->world);
     }
     void min(double *values, int count) override { reduce(values, count, MPI_MIN); }
     void max(double *values, int count) override { reduce(values, count, MPI_MAX); }
@@ -267,9 +268,11 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
 
    private:
     IntegrateFix *fix;
+    // (on one rank the identity: several reductions per solver iteration)
     void reduce(double *values, int count, MPI_Op op)
     {
-      MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_DOUBLE, op, fix->world);
+      if (fix->comm->nprocs > 1)
+        MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_DOUBLE, op, fix->world);
     }
   };
   CoreHost host;

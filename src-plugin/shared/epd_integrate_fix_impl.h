@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace epd_host {
 
@@ -130,15 +131,30 @@ void IntegrateFix<HostFix, Api, Styles>::end_of_step()
    ghost communication of the core's arrays
 ------------------------------------------------------------------------------------------------- */
 
+namespace detail {
+  // The owners' rows of W doubles into the buffer: a fixed width unrolls the copy (the widths
+  // the core exchanges are 3 and 6; several exchanges per solver iteration).
+  template <int W> inline int pack_rows(int n, const int *sendlist, const double *rows, double *buf)
+  {
+    for (int k = 0; k < n; k++) {
+      const double *p = rows + (size_t) W * sendlist[k];
+      for (int c = 0; c < W; c++) buf[(size_t) W * k + c] = p[c];
+    }
+    return W * n;
+  }
+}    // namespace detail
+
 template <class HostFix, class Api, class Styles>
 int IntegrateFix<HostFix, Api, Styles>::pack_ghost_rows(int n, const int *sendlist,
                                                         double *buf) const
 {
-  int m = 0;
   if (comm_flags) {
-    for (int k = 0; k < n; k++) buf[m++] = (double) comm_flags[sendlist[k]];
-    return m;
+    for (int k = 0; k < n; k++) buf[k] = (double) comm_flags[sendlist[k]];
+    return n;
   }
+  if (comm_width == 3) return detail::pack_rows<3>(n, sendlist, comm_flat, buf);
+  if (comm_width == 6) return detail::pack_rows<6>(n, sendlist, comm_flat, buf);
+  int m = 0;
   for (int k = 0; k < n; k++) {
     const double *p = comm_flat + (size_t) comm_width * sendlist[k];
     for (int c = 0; c < comm_width; c++) buf[m++] = p[c];
@@ -146,19 +162,16 @@ int IntegrateFix<HostFix, Api, Styles>::pack_ghost_rows(int n, const int *sendli
   return m;
 }
 
+// The ghosts first .. first + n - 1 are consecutive rows: one block copy.
 template <class HostFix, class Api, class Styles>
 void IntegrateFix<HostFix, Api, Styles>::unpack_ghost_rows(int n, int first, const double *buf)
 {
-  int m = 0;
-  const int last = first + n;
   if (comm_flags) {
-    for (int i = first; i < last; i++) comm_flags[i] = (unsigned char) buf[m++];
+    for (int k = 0; k < n; k++) comm_flags[first + k] = (unsigned char) buf[k];
     return;
   }
-  for (int i = first; i < last; i++) {
-    double *p = comm_flat + (size_t) comm_width * i;
-    for (int c = 0; c < comm_width; c++) p[c] = buf[m++];
-  }
+  std::memcpy(comm_flat + (size_t) comm_width * first, buf,
+              (size_t) comm_width * n * sizeof(double));
 }
 
 /* ----------------------------------------------------------------------------------------------
