@@ -171,6 +171,7 @@ void Integrator::advance_free(double dt, bool corrector)
   }
   solver.tol = settings.cg_tol;
   solver.reproducible = settings.reproducible;
+  solver.tag = scene.tag;
   solver.advance(*host, nlocal, nlocal + scene.nghost, dt, steps, free_flag.data(), scene.v,
                  fext.rows(), couplings, contacts, vnew.rows(), disp.rows(), constrained,
                  corrector ? vnew.rows() : nullptr);

@@ -11,6 +11,7 @@
 #include "epd_lone_approach.h"
 #include "epd_physics.h"
 #include "epd_step_solver.h"
+#include "epd_tag.h"
 
 #include <cmath>
 #include <cstdint>
@@ -18,13 +19,6 @@
 #include <vector>
 
 namespace epd {
-
-// Atom IDs as the host stores them (LAMMPS tagint: 64 bits with -DLAMMPS_BIGBIG).
-#ifdef EPD_TAG_INT64
-using tag_t = std::int64_t;
-#else
-using tag_t = int;
-#endif
 
 // Per-atom state of a step: how its velocity is known (free: integrated here; frozen: deposited
 // and fixed; prescribed: outside the group, its own v) and whether it has deposited.

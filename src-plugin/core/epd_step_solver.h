@@ -25,7 +25,9 @@
 
 #include "epd_exact_sum.h"
 #include "epd_integrator.h"
+#include "epd_tag.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -87,6 +89,9 @@ class StepSolver {
   int maxiter = 2000;
   int max_sweeps = 40;          // active-set sweeps
   bool reproducible = false;    // exact global dot products (epd_exact_sum.h)
+  // Atom IDs (local + ghost) or null: a ghost partner that is a periodic image of a local atom
+  // then reads its owner's entries, and no exchange is needed when no rank has another.
+  const tag_t *tag = nullptr;
 
   // diagnostics of the last call
   int iterations = 0;       // MINRES iterations, summed over the sweeps
@@ -110,6 +115,15 @@ class StepSolver {
 
  private:
   int nlocal_ = 0, nall_ = 0;
+  // The ghost partners of the couplings and pair contacts (the only ghost entries read), with
+  // the local atom of the same ID (-1: owned by another rank); exchanged when some rank has
+  // one of another rank.
+  struct Image {
+    int ghost, owner;
+  };
+  std::vector<Image> images_;
+  std::vector<int> slots_;    // find_images: hash table of the images' IDs
+  bool exchange_ = true;
   const std::vector<ExponentialStep> *steps_ = nullptr;
   const std::vector<Coupling> *couplings_ = nullptr;
   std::vector<Contact> *contacts_ = nullptr;
@@ -132,10 +146,40 @@ class StepSolver {
 
   void resize(KVec &k, int natoms) const;
   void apply(SolverHost &host, KVec &in, KVec &out);
-  void precondition(const KVec &in, KVec &out) const;
-  double dot(SolverHost &host, const KVec &a, const KVec &b) const;
+  // The local parts of dot products over the system atoms and active contacts (the mirror
+  // copies of pair contacts left out), each atom's three products summed in one order, and their
+  // global values, several in one reduction. With `reproducible` the sum over the atoms (whose
+  // order follows the ranks' local indices) is exact.
+  struct Dots {
+    static constexpr int kMax = 2;
+    double plain[kMax];
+    ExactSum exact[kMax];
+  };
+  Dots dots_;
+  void start_dots(int count)
+  {
+    for (int k = 0; k < count; k++) {
+      dots_.plain[k] = 0.0;
+      if (reproducible) dots_.exact[k].clear();
+    }
+  }
+  void add_term(int k, double term)
+  {
+    if (reproducible)
+      dots_.exact[k].add(term);
+    else
+      dots_.plain[k] += term;
+  }
+  void add_atom(int k, const double *a, const double *b)
+  {
+    add_term(k, a[0] * b[0] + a[1] * b[1] + a[2] * b[2]);
+  }
+  void add_contacts(int k, const KVec &a, const KVec &b);
+  void reduce_dots(SolverHost &host, int count, double *out);
   void minres(SolverHost &host);
   void gather_system(const unsigned char *is_free);
+  double find_images();
+  void to_ghosts(SolverHost &host, double *values, int width);
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -151,6 +195,7 @@ inline double StepSolver::memory_usage() const
   double bytes =
       (double) (system_.capacity() + active_.capacity() + rebounded_.capacity()) * sizeof(int);
   bytes += (double) (in_system_.capacity() + solved_.capacity());
+  bytes += (double) images_.capacity() * sizeof(Image) + slots_.capacity() * sizeof(int);
   for (const std::vector<double> *a : {&gain_, &precond_, &member_, &geff_, &vel_, &disp_})
     bytes += (double) a->capacity() * sizeof(double);
   for (const KVec *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_})
@@ -158,43 +203,39 @@ inline double StepSolver::memory_usage() const
   return bytes;
 }
 
-inline double StepSolver::dot(SolverHost &host, const KVec &a, const KVec &b) const
+inline void StepSolver::add_contacts(int k, const KVec &a, const KVec &b)
 {
-  const std::vector<Contact> &contacts = *contacts_;
-  if (reproducible) {
-    // Each atom's three products are summed in one order on any decomposition; only the sum
-    // over atoms (whose order follows the ranks' local indices) needs to be exact.
-    ExactSum s;
-    for (int i : system_)
-      s.add(a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] +
-            a.v[3 * i + 2] * b.v[3 * i + 2]);
-    for (int c : active_)
-      if (!contacts[c].mirror) s.add(a.l[c] * b.l[c]);
-    std::int64_t words[ExactSum::kWords];
-    s.pack(words);
-    host.sum_integers(words, ExactSum::kWords);
-    s.unpack(words);
-    return s.value();
-  }
-  double s = 0.0;
-  for (int i : system_)
-    s +=
-        a.v[3 * i] * b.v[3 * i] + a.v[3 * i + 1] * b.v[3 * i + 1] + a.v[3 * i + 2] * b.v[3 * i + 2];
   for (int c : active_)
-    if (!contacts[c].mirror) s += a.l[c] * b.l[c];
-  host.sum(&s, 1);
-  return s;
+    if (!(*contacts_)[c].mirror) add_term(k, a.l[c] * b.l[c]);
+}
+
+inline void StepSolver::reduce_dots(SolverHost &host, int count, double *out)
+{
+  Dots &dots = dots_;
+  if (reproducible) {
+    std::int64_t words[Dots::kMax * ExactSum::kWords];
+    for (int k = 0; k < count; k++) dots.exact[k].pack(words + k * ExactSum::kWords);
+    host.sum_integers(words, count * ExactSum::kWords);
+    for (int k = 0; k < count; k++) {
+      dots.exact[k].unpack(words + k * ExactSum::kWords);
+      out[k] = dots.exact[k].value();
+    }
+    return;
+  }
+  for (int k = 0; k < count; k++) out[k] = dots.plain[k];
+  host.sum(out, count);
 }
 
 // out = [K v - J^T lambda ; -J v] over the system atoms and active contacts.
 inline void StepSolver::apply(SolverHost &host, KVec &in, KVec &out)
 {
-  host.forward(in.v.data(), 3);
+  to_ghosts(host, in.v.data(), 3);
   for (int i : system_) (*steps_)[i].apply_inverse_gain(&in.v[3 * i], &out.v[3 * i]);
   for (const Coupling &c : *couplings_) {
     const double *p = &in.v[3 * c.j];
-    const double pn = c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2];
-    for (int d = 0; d < 3; d++) out.v[3 * c.i + d] -= c.beta * pn * c.n[d];
+    const double bpn = c.beta * (c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2]);
+    double *o = &out.v[3 * c.i];
+    for (int d = 0; d < 3; d++) o[d] -= bpn * c.n[d];
   }
   for (int k : active_) {
     const Contact &c = (*contacts_)[k];
@@ -209,51 +250,95 @@ inline void StepSolver::apply(SolverHost &host, KVec &in, KVec &out)
   }
 }
 
-inline void StepSolver::precondition(const KVec &in, KVec &out) const
-{
-  for (int i : system_) (*steps_)[i].apply_gain(&in.v[3 * i], &out.v[3 * i]);
-  for (int k : active_) out.l[k] = in.l[k] * precond_[k];
-}
-
 // Preconditioned MINRES (Paige & Saunders 1975) on the symmetric indefinite KKT system, from
-// the first guess in x_ (right-hand side in b_).
+// the first guess in x_ (right-hand side in b_). Only the entries of system atoms and active
+// contacts are ever read: the vectors are updated there alone (O(system) per iteration, not
+// O(atoms)), each update in the pass that first reads its result. An iteration's two dot
+// products depend on each other (beta needs the vector that alfa updates): two reductions.
 inline void StepSolver::minres(SolverHost &host)
 {
+  const std::vector<ExponentialStep> &steps = *steps_;
   KVec &r = r1_;
   apply(host, x_, y_);
-  for (int i : system_)
-    for (int d = 0; d < 3; d++) r.v[3 * i + d] = b_.v[3 * i + d] - y_.v[3 * i + d];
-  for (int k : active_) r.l[k] = b_.l[k] - y_.l[k];
-
-  precondition(b_, y_);
-  const double bnorm = std::sqrt(std::max(dot(host, b_, y_), 0.0));
-  precondition(r, y_);
-  double beta1 = std::sqrt(std::max(dot(host, r, y_), 0.0));
+  // The norms of b and of the first residual (preconditioned) in one reduction.
+  start_dots(2);
+  for (int i : system_) {
+    double *ri = &r.v[3 * i], mb[3], mr[3];
+    for (int d = 0; d < 3; d++) ri[d] = b_.v[3 * i + d] - y_.v[3 * i + d];
+    steps[i].apply_gain(&b_.v[3 * i], mb);
+    add_atom(0, &b_.v[3 * i], mb);
+    steps[i].apply_gain(ri, mr);
+    add_atom(1, ri, mr);
+    for (int d = 0; d < 3; d++) y_.v[3 * i + d] = mr[d];
+  }
+  for (int k : active_) {
+    r.l[k] = b_.l[k] - y_.l[k];
+    y_.l[k] = r.l[k] * precond_[k];
+  }
+  // (the contacts' terms after the atoms', as in every dot product here)
+  for (int c : active_)
+    if (!(*contacts_)[c].mirror) {
+      add_term(0, b_.l[c] * (b_.l[c] * precond_[c]));
+      add_term(1, r.l[c] * y_.l[c]);
+    }
+  double norms[2];
+  reduce_dots(host, 2, norms);
+  const double bnorm = std::sqrt(std::max(norms[0], 0.0));
+  double beta1 = std::sqrt(std::max(norms[1], 0.0));
   residual = (bnorm > 0.0) ? beta1 / bnorm : 0.0;
   if (!(beta1 > tol * bnorm) || beta1 == 0.0) return;
 
-  // Only the entries of system atoms and active contacts are ever read: the vectors are
-  // updated there alone (O(system) per iteration, not O(atoms)).
-  auto update = [&](KVec &out, double a, const KVec &p, double b, const KVec &q) {
-    for (int i : system_)
-      for (int d = 0; d < 3; d++) out.v[3 * i + d] = a * p.v[3 * i + d] + b * q.v[3 * i + d];
-    for (int k : active_) out.l[k] = a * p.l[k] + b * q.l[k];
-  };
-  update(r2_, 1.0, r, 0.0, r);
-  for (KVec *k : {&w_, &w1_, &w2_}) update(*k, 0.0, r, 0.0, r);
+  for (int i : system_)
+    for (int d = 0; d < 3; d++) {
+      const int m = 3 * i + d;
+      r2_.v[m] = r.v[m];
+      w_.v[m] = w1_.v[m] = w2_.v[m] = 0.0 * r.v[m];    // (the signs of zero of 0 r)
+      vk_.v[m] = y_.v[m] * (1.0 / beta1);
+    }
+  for (int k : active_) {
+    r2_.l[k] = r.l[k];
+    w_.l[k] = w1_.l[k] = w2_.l[k] = 0.0 * r.l[k];
+    vk_.l[k] = y_.l[k] * (1.0 / beta1);
+  }
   double oldb = 0.0, beta = beta1, dbar = 0.0, epsln = 0.0, phibar = beta1;
   double cs = -1.0, sn = 0.0;
   for (int itn = 1; itn <= maxiter; itn++) {
-    update(vk_, 1.0 / beta, y_, 0.0, y_);
+    // vk = y / beta (made by the previous pass); y = K vk - (beta / oldb) r1; alfa = vk . y
     apply(host, vk_, y_);
-    if (itn >= 2) update(y_, 1.0, y_, -beta / oldb, r1_);
-    const double alfa = dot(host, vk_, y_);
-    update(y_, 1.0, y_, -alfa / beta, r2_);
-    std::swap(r1_, r2_);    // r1 = r2, r2 = y
+    const double c1 = (itn >= 2) ? -beta / oldb : 0.0;
+    start_dots(1);
+    for (int i : system_) {
+      double *y = &y_.v[3 * i];
+      if (itn >= 2)
+        for (int d = 0; d < 3; d++) y[d] = y[d] + c1 * r1_.v[3 * i + d];
+      add_atom(0, &vk_.v[3 * i], y);
+    }
+    if (itn >= 2)
+      for (int k : active_) y_.l[k] = y_.l[k] + c1 * r1_.l[k];
+    add_contacts(0, vk_, y_);
+    double alfa;
+    reduce_dots(host, 1, &alfa);
+
+    // r1 = r2, r2 = y - (alfa / beta) r2, y = M r2; beta = sqrt(r2 . y)
+    const double c2 = -alfa / beta;
+    std::swap(r1_, r2_);
     std::swap(r2_, y_);
-    precondition(r2_, y_);
+    start_dots(1);
+    for (int i : system_) {
+      double *r2 = &r2_.v[3 * i];
+      for (int d = 0; d < 3; d++) r2[d] = r2[d] + c2 * r1_.v[3 * i + d];
+      steps[i].apply_gain(r2, &y_.v[3 * i]);
+      add_atom(0, r2, &y_.v[3 * i]);
+    }
+    for (int k : active_) {
+      r2_.l[k] = r2_.l[k] + c2 * r1_.l[k];
+      y_.l[k] = r2_.l[k] * precond_[k];
+    }
+    add_contacts(0, r2_, y_);
+    double beta2;
+    reduce_dots(host, 1, &beta2);
     oldb = beta;
-    beta = std::sqrt(std::max(dot(host, r2_, y_), 0.0));
+    beta = std::sqrt(std::max(beta2, 0.0));
 
     const double oldeps = epsln;
     const double delta = cs * dbar + sn * alfa;
@@ -268,20 +353,72 @@ inline void StepSolver::minres(SolverHost &host)
     const double denom = 1.0 / gamma;
     std::swap(w1_, w2_);    // w1 = w2, w2 = w
     std::swap(w2_, w_);
+    // w = (vk - oldeps w1 - delta w2) / gamma, x += phi w; the next vk = y / beta
+    const double next = 1.0 / beta;
     for (int i : system_)
       for (int d = 0; d < 3; d++) {
         const int m = 3 * i + d;
         w_.v[m] = (vk_.v[m] - oldeps * w1_.v[m] - delta * w2_.v[m]) * denom;
         x_.v[m] += phi * w_.v[m];
+        vk_.v[m] = y_.v[m] * next;
       }
     for (int k : active_) {
       w_.l[k] = (vk_.l[k] - oldeps * w1_.l[k] - delta * w2_.l[k]) * denom;
       x_.l[k] += phi * w_.l[k];
+      vk_.l[k] = y_.l[k] * next;
     }
     iterations++;
     residual = (bnorm > 0.0) ? std::fabs(phibar) / bnorm : 0.0;
     if (residual <= tol || beta == 0.0) break;
   }
+}
+
+// Returns the number of ghost partners that no local atom owns.
+inline double StepSolver::find_images()
+{
+  images_.clear();
+  for (const Coupling &c : *couplings_)
+    if (c.j >= nlocal_) images_.push_back({c.j, -1});
+  for (const Contact &c : *contacts_)
+    if (c.kind == ContactKind::Pair && c.j >= nlocal_) images_.push_back({c.j, -1});
+  if (images_.empty() || !tag) return (double) images_.size();
+  // Each ghost once, then its owner by ID: a hash table of the ghosts' IDs (open addressing,
+  // at most half full) probed once per local atom.
+  std::sort(images_.begin(), images_.end(),
+            [](const Image &a, const Image &b) { return a.ghost < b.ghost; });
+  images_.erase(std::unique(images_.begin(), images_.end(),
+                            [](const Image &a, const Image &b) { return a.ghost == b.ghost; }),
+                images_.end());
+  int bits = 1;
+  while ((size_t) 1 << bits < 2 * images_.size()) bits++;
+  slots_.assign((size_t) 1 << bits, -1);
+  const size_t mask = slots_.size() - 1;
+  auto home = [&](tag_t t) {
+    return (size_t) (((std::uint64_t) t * 0x9E3779B97F4A7C15ull) >> (64 - bits));
+  };
+  for (int k = 0; k < (int) images_.size(); k++) {
+    size_t h = home(tag[images_[k].ghost]);
+    while (slots_[h] >= 0) h = (h + 1) & mask;
+    slots_[h] = k;
+  }
+  for (int i = 0; i < nlocal_; i++)
+    for (size_t h = home(tag[i]); slots_[h] >= 0; h = (h + 1) & mask)
+      if (tag[images_[slots_[h]].ghost] == tag[i]) images_[slots_[h]].owner = i;
+  double remote = 0.0;
+  for (const Image &g : images_) remote += (g.owner < 0) ? 1.0 : 0.0;
+  return remote;
+}
+
+// The owners' entries of `values` (width per atom) to the ghosts that are read: the host's
+// exchange, or a copy from the local owners (the same values) when every rank owns its own.
+inline void StepSolver::to_ghosts(SolverHost &host, double *values, int width)
+{
+  if (exchange_) {
+    host.forward(values, width);
+    return;
+  }
+  for (const Image &g : images_)
+    for (int d = 0; d < width; d++) values[width * g.ghost + d] = values[width * g.owner + d];
 }
 
 // The system atoms: local free atoms with a lubricated free neighbour or an active contact (both
@@ -313,9 +450,9 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   sweeps = 0;
   residual = 0.0;
 
-  double ncontact = (double) contacts.size(), ncoupling = (double) couplings.size();
-  double counts[2] = {ncontact, ncoupling};
-  host.sum(counts, 2);
+  double counts[3] = {(double) contacts.size(), (double) couplings.size(), find_images()};
+  host.sum(counts, 3);
+  exchange_ = counts[2] > 0.0;
   // Gains of all atoms, ghosts included, for the contact preconditioner J W J^T (no contact on
   // any rank: not needed).
   if (counts[0] > 0.0) {
@@ -329,7 +466,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
       g[0] = col[0][0], g[1] = col[1][1], g[2] = col[2][2];
       g[3] = col[0][1], g[4] = col[0][2], g[5] = col[1][2];
     }
-    host.forward(gain_.data(), 6);
+    to_ghosts(host, gain_.data(), 6);
   }
   auto jwj = [&](int atom, const double n[3]) {
     const double *g = &gain_[6 * atom];
@@ -341,13 +478,13 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
   // Every entry that is read is written first (member_ and geff_ per sweep, vel_ and disp_ of
   // the free atoms and their ghosts): sized, not cleared.
   member_.resize(nlocal);
-  geff_.resize(3 * (size_t) nall);
+  geff_.resize(3 * (size_t) nlocal);
   vel_.resize(3 * (size_t) nall);
   disp_.resize(3 * (size_t) nall);
-  // Ghost entries where they are exchanged: the operands of apply() (x_, vk_), its result y_ and
-  // the residuals that take turns with it (r1_, r2_); the others over the local atoms.
-  for (auto *k : {&x_, &r1_, &r2_, &y_, &vk_}) resize(*k, nall);
-  for (auto *k : {&b_, &w_, &w1_, &w2_}) resize(*k, nlocal);
+  // Ghost entries where they are exchanged: the operands of apply() (x_, vk_); the others
+  // (its result y_, the residuals that take turns with it) over the local atoms.
+  for (auto *k : {&x_, &vk_}) resize(*k, nall);
+  for (auto *k : {&b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_}) resize(*k, nlocal);
   precond_.assign(contacts.size(), 0.0);
   for (size_t k = 0; k < contacts.size(); k++) {
     Contact &c = contacts[k];
@@ -430,13 +567,13 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
     // the explicit force plus the lubrication of the neighbours' new velocities otherwise.
     for (int i = 0; i < nall; i++)
       for (int d = 0; d < 3; d++) vel_[3 * i + d] = (i < nlocal) ? x_.v[3 * i + d] : 0.0;
-    if (counts[1] > 0.0) host.forward(vel_.data(), 3);
+    if (counts[1] > 0.0) to_ghosts(host, vel_.data(), 3);
     std::vector<double> &cforce = y_.v;
     std::fill(cforce.begin(), cforce.end(), 0.0);
     for (const Coupling &c : couplings) {
       const double *p = &vel_[3 * c.j];
-      const double pn = c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2];
-      for (int d = 0; d < 3; d++) cforce[3 * c.i + d] += c.beta * pn * c.n[d];
+      const double bpn = c.beta * (c.n[0] * p[0] + c.n[1] * p[1] + c.n[2] * p[2]);
+      for (int d = 0; d < 3; d++) cforce[3 * c.i + d] += bpn * c.n[d];
     }
     for (int i = 0; i < nlocal; i++) {
       if (!is_free[i]) continue;
@@ -451,7 +588,7 @@ inline void StepSolver::advance(SolverHost &host, int nlocal, int nall, double d
       for (int d = 0; d < 3; d++) vel_[3 * i + d] = v[d];
     }
     if (counts[0] == 0.0) break;
-    host.forward(disp_.data(), 3);
+    to_ghosts(host, disp_.data(), 3);
 
     // Active set: release contacts pulled harder than their adhesion, hold those the step
     // would close below hmin.
