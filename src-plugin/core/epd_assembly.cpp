@@ -52,7 +52,7 @@ void Integrator::grow_scratch()
   resistance.resize(6 * (size_t) nlocal);
   for (Vec3Array *vec : {&fext, &fstiff, &vnew}) vec->resize(nlocal);
   disp.resize(nall);
-  xowner.resize(nall);
+  if (periodic()) xowner.resize(nall);
   if (settings.adapt) {
     fheld.resize(nlocal);
     vterm.resize(nall);
@@ -197,7 +197,7 @@ void Integrator::assemble_start()
   set_states();
   // The owners' positions on the ghosts too, for the periodic images of contact_lines() (read
   // only along a periodic dimension).
-  if (scene.period[0] > 0.0 || scene.period[1] > 0.0 || scene.period[2] > 0.0) {
+  if (periodic()) {
     for (int i = 0; i < scene.nlocal; i++)
       for (int d = 0; d < 3; d++) xowner[i][d] = scene.x[i][d];
     host->forward(xowner.flat(), 3);

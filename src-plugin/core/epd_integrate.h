@@ -109,7 +109,8 @@ class Integrator {
   Vec3Array vnew;          // local: the step's new v (the predictor's: the corrector's guess)
   Vec3Array disp;          // all: the step's displacement
   Vec3Array half, xmid;    // all, midpoint pass: half the predictor's displacement; midpoints
-  Vec3Array xowner;        // all: positions as their owners hold them (ghosts: no periodic shift)
+  Vec3Array xowner;        // all, periodic: positions as their owners hold them (ghosts: no
+                           // periodic shift)
   Vec3Array fbrown;        // local, Brownian: the step's random force, drawn at its start
   std::vector<ExponentialStep> steps;
   std::vector<unsigned char> free_flag;      // per local atom: integrated here
@@ -151,6 +152,10 @@ class Integrator {
   double substeps_last = 0.0;
 
   bool resistance_varies() const;
+  bool periodic() const
+  {
+    return scene.period[0] > 0.0 || scene.period[1] > 0.0 || scene.period[2] > 0.0;
+  }
   void grow_scratch();
   // assembly (epd_assembly.cpp; contacts in epd_contacts.cpp)
   void set_states();

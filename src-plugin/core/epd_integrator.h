@@ -65,7 +65,6 @@ struct ExponentialStep {
   double q[3][3];     // eigenvectors (columns)
   double decay[3];    // exp(-w dt/m)
   double onem[3];     // 1 - exp(-w dt/m), kept apart for precision at small steps
-  double relax[3];    // (m/w) (1 - exp(-w dt/m)): the displacement per unit (v0 - v*)
   double mass = 0.0, dt = 0.0;
   bool diagonal = true;
 
@@ -93,7 +92,6 @@ struct ExponentialStep {
       if (mass == 0.0) {
         onem[k] = 1.0;
         decay[k] = 0.0;
-        relax[k] = 0.0;
         continue;
       }
       int same = 0;    // an axis of the same resistance (isotropic drag): the same numbers
@@ -101,14 +99,12 @@ struct ExponentialStep {
       if (same < k) {
         onem[k] = onem[same];
         decay[k] = decay[same];
-        relax[k] = relax[same];
         continue;
       }
       const double tau = mass / w[k];
       const double one_minus = -std::expm1(-dt / tau);
       onem[k] = one_minus;
       decay[k] = std::exp(-dt / tau);
-      relax[k] = tau * one_minus;
     }
   }
 
@@ -150,7 +146,9 @@ struct ExponentialStep {
     to_eigen(v, ve);
     for (int k = 0; k < 3; k++) {
       const double vterm = ge[k] / w[k];
-      dxe[k] = vterm * dt + relax[k] * (ve[k] - vterm);
+      // (m/w) (1 - exp(-w dt/m)): the displacement per unit (v0 - v*); 0 when overdamped
+      const double relax = (mass / w[k]) * onem[k];
+      dxe[k] = vterm * dt + relax * (ve[k] - vterm);
       ve[k] = vterm + decay[k] * (ve[k] - vterm);
     }
     from_eigen(ve, v);
