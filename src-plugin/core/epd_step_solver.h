@@ -401,9 +401,12 @@ inline double StepSolver::find_images()
     while (slots_[h] >= 0) h = (h + 1) & mask;
     slots_[h] = k;
   }
-  for (int i = 0; i < nlocal_; i++)
+  // (IDs 0: atoms without IDs, whose owners cannot be told apart, stay exchanged)
+  for (int i = 0; i < nlocal_; i++) {
+    if (tag[i] <= 0) continue;
     for (size_t h = home(tag[i]); slots_[h] >= 0; h = (h + 1) & mask)
       if (tag[images_[slots_[h]].ghost] == tag[i]) images_[slots_[h]].owner = i;
+  }
   double remote = 0.0;
   for (const Image &g : images_) remote += (g.owner < 0) ? 1.0 : 0.0;
   return remote;

@@ -198,6 +198,73 @@ void test_wall_contact_and_coupling()
   check_close("lubrication coupling: v2", c.vout[1][0], v2, 1e-11, false);
 }
 
+// One rank whose ghosts are periodic images of its local atoms (ghost nlocal + k is a copy of
+// local atom owner[k]), counting its exchanges.
+class ImageHost : public epd::SolverHost {
+ public:
+  int nlocal = 0;
+  std::vector<int> owner;
+  int forwards = 0;
+  void forward(double *values, int width) override
+  {
+    forwards++;
+    for (size_t k = 0; k < owner.size(); k++)
+      for (int d = 0; d < width; d++)
+        values[width * (nlocal + k) + d] = values[width * owner[k] + d];
+  }
+  void sum(double *, int) override {}
+  void sum_integers(std::int64_t *, int) override {}
+};
+
+// Two lubricated spheres pressed into contact across a periodic boundary see each other as
+// ghost images. With the atom IDs the solve reads the owners' entries and exchanges nothing;
+// without them it exchanges; both give the bits of the same pair seen directly.
+void test_periodic_images()
+{
+  const double radius[2] = {2e-6, 6e-6}, beta = 5e-6;
+  auto solve = [&](bool across, const epd::tag_t *tag, std::vector<double> &out) {
+    const int nlocal = 2;
+    ImageHost host;
+    host.nlocal = nlocal;
+    if (across) host.owner = {1, 0};    // ghost 2 is atom 1, ghost 3 atom 0
+    std::vector<epd::ExponentialStep> steps;
+    for (int i = 0; i < nlocal; i++) {
+      const double g = epd::stokes_resistance(mu, radius[i]);
+      const double a[3][3] = {{g + beta, 0, 0}, {0, g, 0}, {0, 0, g}};
+      steps.emplace_back(a, 0.0);
+      steps.back().set_step(1.0);
+    }
+    double v0[2][3] = {}, f[2][3] = {{1e-13, -1e-14, 0.0}, {-3e-13, 0.0, 0.0}}, v[2][3], dx[2][3];
+    double *pv0[2] = {v0[0], v0[1]}, *pf[2] = {f[0], f[1]}, *pv[2] = {v[0], v[1]};
+    double *pdx[2] = {dx[0], dx[1]};
+    const int partner[2] = {across ? 2 : 1, across ? 3 : 0};
+    std::vector<epd::Coupling> couplings = {{0, partner[0], beta, {1.0, 0.0, 0.0}},
+                                            {1, partner[1], beta, {-1.0, 0.0, 0.0}}};
+    std::vector<epd::Contact> contacts;
+    add_pair_contact(contacts, pair_contact(0, partner[0], 0.0));
+    contacts[1].i = 1;
+    contacts[1].j = partner[1];
+    const unsigned char is_free[2] = {1, 1};
+    std::vector<unsigned char> constrained;
+    epd::StepSolver solver;
+    solver.tag = tag;
+    solver.advance(host, nlocal, across ? 4 : 2, 1.0, steps, is_free, pv0, pf, couplings, contacts,
+                   pv, pdx, constrained);
+    out.assign(&v[0][0], &v[0][0] + 6);
+    out.insert(out.end(), &dx[0][0], &dx[0][0] + 6);
+    return host.forwards;
+  };
+  const epd::tag_t tags[4] = {1, 2, 2, 1};
+  std::vector<double> direct, local, exchanged;
+  solve(false, tags, direct);
+  check_true("periodic images: pushed along -y", direct[1] < 0.0);
+  check_close("periodic images: the pair is held", direct[4], direct[1], 1e-10, false);
+  check_true("periodic images: no exchange with the IDs", solve(true, tags, local) == 0);
+  check_true("periodic images: exchanged without the IDs", solve(true, nullptr, exchanged) > 0);
+  check_true("periodic images: owners' entries give the same bits", local == direct);
+  check_true("periodic images: the exchange gives the same bits", exchanged == direct);
+}
+
 void test_lone_approach()
 {
   // Overdamped approach of R = 50 um from h0 = R to hmin = 1e-3 R under the field force
@@ -313,5 +380,6 @@ int main()
   test_release_and_capture();
   test_wall_contact_and_coupling();
   test_lone_approach();
+  test_periodic_images();
   return epd_test::summary();
 }
