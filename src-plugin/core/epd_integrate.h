@@ -114,7 +114,8 @@ class Integrator {
   Vec3Array vnew;          // local: the step's new v (the predictor's: the corrector's guess)
   Vec3Array disp;          // all: the step's displacement
   Vec3Array half, xmid;    // all, midpoint pass: half the predictor's displacement; midpoints
-  Vec3Array xowner;        // all: positions as their owners hold them (ghosts: no periodic shift)
+  Vec3Array xowner;        // all, periodic: positions as their owners hold them (ghosts: no
+                           // periodic shift)
   Vec3Array fbrown;        // local, Brownian: the step's random force, drawn at its start
   std::vector<ExponentialStep> steps;
   std::vector<unsigned char> free_flag;      // per local atom: integrated here
@@ -159,6 +160,10 @@ class Integrator {
   double retake_cap = HUGE_VAL;    // bound on the next step after a retake (doubles per step)
 
   bool resistance_varies() const;
+  bool periodic() const
+  {
+    return scene.period[0] > 0.0 || scene.period[1] > 0.0 || scene.period[2] > 0.0;
+  }
   void grow_scratch();
   // assembly (epd_assembly.cpp; contacts in epd_contacts.cpp)
   void set_states();
