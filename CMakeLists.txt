@@ -35,7 +35,9 @@ set(EPD_ALGORITHM_SOURCES
   src-plugin/core/epd_step_control.cpp
   src-plugin/core/epd_advance.cpp
   src-plugin/core/epd_events.cpp
-  src-plugin/core/epd_group_substeps.cpp)
+  src-plugin/core/epd_group_substeps.cpp
+  src-plugin/core/epd_step_solver.cpp
+  src-plugin/core/epd_solver_krylov.cpp)
 
 # C interface of the core for the Python tools (ctypes)
 add_library(epdcore SHARED src-plugin/core/epd_core_capi.cpp)
