@@ -68,6 +68,12 @@ class Row:
 
 
 # --- deposition times of two runs of the same scene ---------------------------------------------
+def relative_errors(dep: dict[int, float], ref: dict[int, float]) -> tuple[list[int], np.ndarray]:
+    """The ids deposited in both runs and |t - t_ref| / t_ref of their deposition times."""
+    common = sorted(set(dep) & set(ref))
+    return common, np.array([abs(dep[i] - ref[i]) / ref[i] for i in common])
+
+
 def time_change(base: dict[int, float], other: dict[int, float]) -> dict:
     """Per particle deposited in both: (t_other - t_base) / t_base. Median and largest |change|
     (with its id and sign), mean signed change, count, and the last deposition times."""

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from .deplog import read_deposition_log_if_present
-from .report_common import (HMIN, PAPER, V_INF, Row, describe_change, loop, run_lmp, tau0,
-                            time_change)
+from .report_common import (HMIN, PAPER, V_INF, Row, describe_change, loop, relative_errors,
+                            run_lmp, tau0, time_change)
 from .runner import LmpRun, loop_line
 
 
@@ -91,9 +91,8 @@ def case4(out: Path, quick: bool, log) -> list[Row]:
                 row.status = "reference" if finished(results[p]) else "incomplete"
                 row.note = f"reference (xfrac = {p:g}): {status}"
             else:
-                common = sorted(set(dep) & set(ref))
+                common, err = relative_errors(dep, ref)
                 if common:
-                    err = np.array([abs(dep[i] - ref[i]) / ref[i] for i in common])
                     row.error = float(err.max())
                     worst = common[int(np.argmax(err))]
                     touched = deposition_times(res, "touched")

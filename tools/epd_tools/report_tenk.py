@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .report_common import Row, loop, run_lmp
+from .report_common import Row, loop, relative_errors, run_lmp
 from .report_scene import deposition_times, finished, scene_status
 
 DECK = "in.polydisperse_10k"
@@ -43,8 +43,7 @@ def case5(out: Path, quick: bool, log) -> list[Row]:
             row.loop_time_s, row.steps = loop(res)
             row.note = scene_status(res, dep)
             if p != ref_p and ref:
-                common = sorted(set(dep) & set(ref))
-                err = np.array([abs(dep[i] - ref[i]) / ref[i] for i in common])
+                common, err = relative_errors(dep, ref)
                 if len(err):
                     row.error = float(err.max())
                     row.note += (f"; against xfrac {ref_p:g} over {len(common)} particles: "
