@@ -28,6 +28,9 @@ option(EPD_BUILD_PLUGIN "Build the LAMMPS plugin (off: only the physics core tes
 # --- host-independent physics core --------------------------------------------------------------
 add_library(epd_core INTERFACE)
 target_include_directories(epd_core INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src-plugin/core)
+# Eigen (header-only; Debian: libeigen3-dev): the sparse LU of the direct contact solve
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+target_link_libraries(epd_core INTERFACE Eigen3::Eigen)
 # the integrator's algorithm (epd_integrate.h), compiled into each program that uses it
 set(EPD_ALGORITHM_SOURCES
   src-plugin/core/epd_assembly.cpp
@@ -37,7 +40,8 @@ set(EPD_ALGORITHM_SOURCES
   src-plugin/core/epd_events.cpp
   src-plugin/core/epd_group_substeps.cpp
   src-plugin/core/epd_step_solver.cpp
-  src-plugin/core/epd_solver_krylov.cpp)
+  src-plugin/core/epd_solver_krylov.cpp
+  src-plugin/core/epd_solver_direct.cpp)
 
 # C interface of the core for the Python tools (ctypes)
 add_library(epdcore SHARED src-plugin/core/epd_core_capi.cpp)

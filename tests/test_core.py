@@ -24,8 +24,9 @@ def test_core_unit_tests_pass(name, at_least):
 
 
 def test_core_includes_no_host_header():
-    """The core (and its serial-host tests) includes only its own headers and the standard
-    library: no LAMMPS, LIGGGHTS or MPI header, so that any host can take it as it is."""
+    """The core (and its serial-host tests) includes only its own headers, the standard library
+    and Eigen (the sparse LU of the direct solve): no LAMMPS, LIGGGHTS or MPI header, so that
+    any host can take it as it is."""
     core = REPO / "src-plugin" / "core"
     own = {p.name for p in core.rglob("*.h")}
     files = sorted(core.rglob("*.h")) + sorted(core.rglob("*.cpp"))
@@ -37,6 +38,7 @@ def test_core_includes_no_host_header():
             if quoted and quoted.group(1) not in own:
                 foreign.append(f"{path.relative_to(REPO)}: {line.strip()}")
             angled = re.match(r"\s*#\s*include\s+<([^>]+)>", line)
-            if angled and ("/" in angled.group(1) or angled.group(1).endswith(".h")):
+            kept = angled and angled.group(1).startswith("Eigen/")
+            if angled and not kept and ("/" in angled.group(1) or angled.group(1).endswith(".h")):
                 foreign.append(f"{path.relative_to(REPO)}: {line.strip()}")
     assert not foreign, "\n".join(foreign)

@@ -4,9 +4,10 @@
   another or the electrode, frozen particles sit at the gap hmin from what they touched;
 * in.paper_epd with deposit contact: every particle ends deposited and at rest on the deposit
   or the electrode (f_integ[11]), no overlap, and the deposit is denser than with freeze (the
-  particles roll into the hollows);
+  particles roll into the hollows); the same with friction 0.3;
 * in.dense_2k reduced to 216 spheres at 10 % solids (250 times the paper's concentration),
-  deposit freeze: full deposition, no overlap;
+  deposit freeze: full deposition, no overlap; deposit contact: every particle deposited within
+  6,000 steps (the direct solve of the deposit's contact network), no overlap, speeds bounded;
 * the paper scene's deposition times converge: xfrac 0.01 (the deck's default) within 1e-3 of
   xfrac 0.001.
 """
@@ -98,6 +99,19 @@ def test_paper_scene_contact_rests_denser(workdir):
     assert th["Step"].size >= 1
 
 
+def test_paper_scene_friction_rests(workdir):
+    """in.paper_epd with deposit contact friction 0.3: every particle deposited and at rest, no
+    overlap. With the direct solve this scene used to stall at t = 6,424 s with 21 deposited:
+    a sphere sticking to a neighbour on the electrode has an electrode contact at zero load,
+    whose multiplier's sign is round-off; it was released and closed in turn until the 40-sweep
+    cap, every step then failed and was retaken at 1e-9 s. A contact released once in a step now
+    stays active if the step closes it again."""
+    res = run("paper_epd", workdir, deposit="contact", friction=0.3, ndump=0, nthermo=100000)
+    frame, P = final_state(workdir / "dump.paper_epd.final")
+    check_deposit(workdir, frame, P, "deposition.log", (None, 1e-3, 1e-3))
+    assert "Fix halt condition" in res.output
+
+
 def test_dense_scene_freeze(workdir):
     """in.dense_2k reduced to 6 x 6 x 6 = 216 spheres (R 2-6 um) at 10 % solids, deposit
     freeze: full deposition, no overlap, every particle frozen (v = 0)."""
@@ -106,6 +120,24 @@ def test_dense_scene_freeze(workdir):
     a = 14.6e-6
     check_deposit(workdir, frame, P, "deposition.dense.log", (None, 6 * a, 6 * a))
     assert np.all(np.c_[frame["vx"], frame["vy"], frame["vz"]] == 0.0)
+
+
+def test_dense_scene_contact_deposits(workdir):
+    """The same 216 spheres with deposit contact: every one deposited (f_integ = 216) by step
+    6,000, where the deposit is one network of ~600 held contacts (the direct solve; MINRES took
+    17x the CPU time to get there), none overlapping, and none faster than a few v_inf (they
+    slide and roll over the deposit under the field; the rest phase is not part of the test)."""
+    res = run("dense_2k", workdir, nx=6, ny=6, nz=6, deposit="contact", maxsteps=6000,
+              nthermo=100)
+    th = res.thermo()
+    assert th["f_integ"][-1] == 216, th["f_integ"][-1]
+    assert th["f_integ[8]"].max() >= 400, "too few contacts: not a contact network"
+    frame, P = final_state(workdir / "dump.dense_2k.final")
+    a = 14.6e-6
+    check_deposit(workdir, frame, P, "deposition.dense.log", (None, 6 * a, 6 * a))
+    vinf = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3
+    speed = np.linalg.norm(np.c_[frame["vx"], frame["vy"], frame["vz"]], axis=1)
+    assert speed.max() < 5.0 * vinf, speed.max() / vinf
 
 
 def test_paper_scene_converges_in_xfrac(workdir):

@@ -68,7 +68,9 @@ def run_scene(workdir, nprocs, *, deposit="freeze", extra="", nsteps=600, newton
 
 SCENES = {
     "freeze": dict(deposit="freeze"),
-    "contact": dict(deposit="contact"),
+    "contact": dict(deposit="contact"),    # solver auto: direct
+    "contact_minres": dict(deposit="contact", extra="solver minres"),
+    "freeze_direct": dict(deposit="freeze", extra="solver direct"),
     "contact_friction": dict(deposit="contact", extra="friction 0.3"),
     "brownian_friction": dict(deposit="contact", extra="temperature 300 seed 4242 friction 0.3"),
     "brownian": dict(deposit="contact", extra="temperature 300 seed 4242"),
@@ -150,10 +152,13 @@ BAD = [
     ("on", "reproducible yes",
      "Fix epd/integrate reproducible yes requires newton off (the command newton off)"),
     ("off", "reproducible maybe", "Fix epd/integrate reproducible must be yes or no, got maybe"),
+    ("off", "solver lu", "Fix epd/integrate solver must be auto, minres or direct, got lu"),
+    ("off", "solver", "solver expects auto, minres or direct"),
 ]
 
 
-@pytest.mark.parametrize("newton,keyword,message", BAD, ids=["newton_on", "bad_value"])
+@pytest.mark.parametrize("newton,keyword,message", BAD,
+                         ids=["newton_on", "bad_value", "bad_solver", "solver_no_value"])
 def test_bad_input(newton, keyword, message, tmp_path):
     R, X = flocculating_scene(n=2)
     write_sphere_data(tmp_path / "data.txt", BOX, R, RHO_P, X)

@@ -8,7 +8,9 @@ grows to 357 s; in that step a held sphere is pulled by an uncancelled attractio
 closes contradicts itself, MINRES stalls at its cap, and the solve's result launched a 43-um
 sphere off the electrode (46 um in one step, against the field) and set dozens of others
 sliding at 0.5-1.9 v_inf; in the full run the step then fell to dtmin and LAMMPS lost atoms.
-The step is now retaken 8 times shorter, and the clock follows the step taken.
+The step is now retaken 8 times shorter, and the clock follows the step taken. That is with
+`solver minres`; the direct solve (`solver auto` with deposit contact) solves the same steps
+to round-off (an active set that still cycles is retaken as before).
 
 The fixture is the restart file that `inputs/in.paper_epd -var seed 13 -var deposit contact`
 writes at step 44,500 with `restart 500` added before its `run` (each restart write reneighbours
@@ -37,14 +39,18 @@ def resumed_paper_deck() -> str:
     text = text[:start] + f"newton ${{newton}}\nread_restart {FIXTURE}\ncomm_modify vel yes\n" + text[end:]
     lines = text.splitlines()
     k = next(i for i, line in enumerate(lines) if line.startswith("thermo_style"))
-    lines[k:k + 2] = ["thermo_style custom step time dt f_integ[2] f_integ[9] f_integ[12] f_epd[13]"]
+    lines[k:k + 2] = ["thermo_style custom step time dt f_integ[2] f_integ[3] f_integ[9] "
+                      "f_integ[12] f_epd[13]"]
     return "\n".join(lines) + "\n"
 
 
 def test_failed_contact_solve_is_retaken(workdir):
-    res = run_lammps(resumed_paper_deck(), workdir, timeout=240,
+    # (500 steps: the first failing solve that a cycling active set no longer causes, see the
+    # contacts' `released`, comes at step 44,965)
+    res = run_lammps(resumed_paper_deck(), workdir, timeout=400,
                      args=("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
-                           "-var", "nthermo", "1", "-var", "maxsteps", "250"))
+                           "-var", "nthermo", "1", "-var", "maxsteps", "500",
+                           "-var", "solver", "minres"))
     assert res.returncode == 0 and not res.error_lines, res.error_lines
     th = res.thermo()
     retakes = th["f_integ[12]"]
@@ -70,7 +76,7 @@ def test_retaken_step_is_the_same_on_two_ranks(workdir):
     solve's residual and sweeps), so every rank retakes together, and the runs stay identical."""
     args = ("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
             "-var", "nthermo", "1", "-var", "maxsteps", "500", "-var", "newton", "off",
-            "-var", "reproducible", "yes")
+            "-var", "reproducible", "yes", "-var", "solver", "minres")
     finals = []
     for nprocs in (1, 2):
         wd = workdir / f"np{nprocs}"
@@ -79,3 +85,22 @@ def test_retaken_step_is_the_same_on_two_ranks(workdir):
         assert res.thermo()["f_integ[12]"].sum() >= 1
         finals.append((wd / "dump.paper_epd.final").read_bytes())
     assert finals[0] == finals[1]
+
+
+def test_direct_solve_needs_no_retake(workdir):
+    """The same 250 steps with the direct solve (the default of deposit contact): every solve
+    ends at round-off (where MINRES stalled at 0.05), steps of more than 100 s are taken, the
+    layer stays on the electrode and nothing moves faster than the restructuring."""
+    res = run_lammps(resumed_paper_deck(), workdir, timeout=240,
+                     args=("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
+                           "-var", "nthermo", "1", "-var", "maxsteps", "250"))
+    assert res.returncode == 0 and not res.error_lines, res.error_lines
+    th = res.thermo()
+    assert th["f_integ[3]"].max() < 1e-10, th["f_integ[3]"].max()
+    assert np.all(th["f_epd[13]"] == 100), th["f_epd[13]"].min()
+    assert th["Dt"].max() > 100.0, "the step did not grow into the case that failed"
+    (frame,) = read_dump(workdir / "dump.paper_epd.final")
+    speed = np.linalg.norm(np.c_[frame["vx"], frame["vy"], frame["vz"]], axis=1)
+    assert speed.max() < 0.05 * V_INF, speed.max() / V_INF
+    gap = frame["x"] - frame["radius"]
+    assert np.all(gap < 0.1 * frame["radius"]), (gap / frame["radius"]).max()

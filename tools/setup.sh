@@ -32,7 +32,13 @@ if [ -f build/CMakeCache.txt ] && ! grep -q "CMAKE_GENERATOR:INTERNAL=Ninja" bui
 fi
 cmake -S . -B build -G Ninja -DCMAKE_MAKE_PROGRAM="$repo/.venv/bin/ninja" \
   -DCMAKE_BUILD_TYPE=Release -DLAMMPS_HEADERS="$lammps_headers" -DMPI_HEADERS="$mpi_headers" \
-  >"$log" 2>&1 || { cat "$log" >&2; exit 1; }
+  >"$log" 2>&1 || {
+    cat "$log" >&2
+    if grep -q Eigen3 "$log"; then
+      echo "setup: the Eigen 3 headers are required (on Debian: apt-get install libeigen3-dev)" >&2
+    fi
+    exit 1
+  }
 cmake --build build >>"$log" 2>&1 || { tail -50 "$log" >&2; exit 1; }
 mv "$log" build/setup.log
 echo "setup: $(ls build/epdplugin.so) built; .venv/bin/lmp loads it via the lammps.plugins entry point"

@@ -200,6 +200,9 @@ void Integrator::advance_free(double dt, bool corrector)
       vnew[i][d] = scene.v[i][d];    // atoms not integrated here keep theirs and do not move
   }
   solver.tol = settings.cg_tol;
+  const bool direct = settings.solver == IntegrateSettings::Solver::Direct ||
+                      (settings.solver == IntegrateSettings::Solver::Auto && !settings.freeze);
+  solver.method = direct ? LinearSolver::Direct : LinearSolver::Minres;
   solver.reproducible = settings.reproducible;
   solver.friction = settings.friction;
   solver.tag = scene.tag;

@@ -180,6 +180,10 @@ struct IntegrateSettings {
   double kT = 0.0;    // Boltzmann constant times temperature (J)
   std::uint64_t seed = 0;
   double cg_tol = 1e-14;
+  // The linear solver of the coupled system: direct (gathered, factorised), MINRES, or auto
+  // (direct with deposit contact, whose deposits are connected contact networks; MINRES with
+  // deposit freeze, whose systems are small clusters and lubricated pairs).
+  enum class Solver : unsigned char { Auto, Minres, Direct } solver = Solver::Auto;
   bool substep = true;           // sub-steps of lone approaches (adapt, freeze)
   int group_size = 1;            // ... and of isolated groups of up to this many (1: none)
   bool catch_captures = true;    // a capture ends within one step (see step_limit)

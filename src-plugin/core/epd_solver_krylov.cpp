@@ -25,7 +25,7 @@ double StepSolver::memory_usage() const
     bytes += (double) a->capacity() * sizeof(double);
   for (const KVec *k : {&x_, &b_, &r1_, &r2_, &y_, &w_, &w1_, &w2_, &vk_})
     bytes += (double) (k->v.capacity() + k->l.capacity()) * sizeof(double);
-  return bytes;
+  return bytes + direct_memory_usage();
 }
 
 void StepSolver::add_contacts(int k, const KVec &a, const KVec &b)

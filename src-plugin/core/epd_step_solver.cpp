@@ -132,6 +132,7 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
   for (size_t k = 0; k < ncontacts; k++) {
     Contact &c = contacts[k];
     c.active = c.touching;
+    c.released = false;
     c.lambda = 0.0;
     c.rebound = 0.0;
     double s = jwj(c.i, c.n);
@@ -233,7 +234,7 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
     host.sum(nsys, 2);
     nsystem = nsys[0];
     nactive = nsys[1];
-    if (nsystem > 0.0) minres(host);
+    if (nsystem > 0.0 && (method != LinearSolver::Direct || !direct(host))) minres(host);
     // (residual and sweeps are global: every rank decides alike)
     failed = failed || residual > fail_residual || !may_release;
     if (failed && stop_on_failure) return;
@@ -276,8 +277,9 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
     for (size_t k = 0; k < contacts.size(); k++) {
       Contact &c = contacts[k];
       if (c.active) {
-        if (may_release && c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30) {
+        if (may_release && !c.released && c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30) {
           c.active = false;
+          c.released = true;
           c.lambda = 0.0;
           c.slipping = false;
           c.tangential[0] = c.tangential[1] = 0.0;

@@ -37,6 +37,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace epd {
@@ -51,7 +52,15 @@ class SolverHost {
   virtual void forward(double *values, int width) = 0;               // owners' values to ghosts
   virtual void sum(double *values, int count) = 0;                   // in place, over all ranks
   virtual void sum_integers(std::int64_t *values, int count) = 0;    // in place, exact
+  // Every rank's `mine` concatenated in rank order, on every rank (one rank: a copy).
+  virtual void gather(const std::vector<double> &mine, std::vector<double> &all) { all = mine; }
 };
+
+// How the KKT system of a sweep is solved: preconditioned MINRES (iterative, distributed), or
+// gathered on every rank and factorised (sparse LU, refined): exact for the stiff, redundant
+// contact networks of a deposit, on which MINRES with a diagonal preconditioner needs thousands of
+// iterations (the Delassus operator of a connected network is a weighted graph Laplacian).
+enum class LinearSolver : unsigned char { Minres, Direct };
 
 // Lubrication between two free atoms, seen from local atom i (the other side stores its own).
 struct Coupling {
@@ -72,6 +81,10 @@ struct Contact {
   bool touching = false;    // held at the start of the step: starts active
   bool if_held = false;     // becomes active only for an atom held by another contact
   bool active = false;
+  // Released once in this step's active-set loop: if the step then closes it again it stays
+  // active (a contact at zero load whose multiplier's sign is round-off, as in a redundant
+  // network of sticking contacts, would otherwise be released and closed in turn forever).
+  bool released = false;
   double n[3] = {0.0, 0.0, 0.0};     // constraint direction: unit normal from the partner to i
   double na[3] = {0.0, 0.0, 0.0};    // direction of the adhesion force's cancellation on i
   double closing = 0.0;       // normal displacement n.(dx_i - dx_j) that brings the gap to hmin (m)
@@ -117,14 +130,19 @@ inline void tangent_basis(const double m[3], double t[2][3])
   t[1][2] = m[0] * t[0][1] - m[1] * t[0][0];
 }
 
+struct DirectSystem;
+
 class StepSolver {
  public:
+  StepSolver();
+  ~StepSolver();
   double tol = 1e-13;    // MINRES: relative residual in the preconditioner's norm
   int maxiter = 2000;
   int max_sweeps = 40;             // active-set sweeps
   double friction = 0.0;           // Coulomb friction coefficient of the contacts (0: none)
   int max_friction_sweeps = 30;    // stick-slip sweeps; then the friction state is kept
   bool reproducible = false;       // exact global dot products (epd_exact_sum.h)
+  LinearSolver method = LinearSolver::Minres;
   // A solve fails when MINRES stalls above fail_residual (an active set whose constraints
   // contradict each other, as in a jammed cluster) or the active set still changes after
   // max_sweeps. With stop_on_failure the solve then ends at once (its caller retakes the step
@@ -136,7 +154,7 @@ class StepSolver {
   const tag_t *tag = nullptr;
 
   // diagnostics of the last call
-  int iterations = 0;       // MINRES iterations, summed over the sweeps
+  int iterations = 0;       // MINRES (or refinement) iterations, summed over the sweeps
   int sweeps = 0;           // active-set sweeps (stick-slip sweeps included)
   double residual = 0.0;    // relative residual of the last solve
   double nactive = 0.0;     // active contacts (global)
@@ -229,6 +247,11 @@ class StepSolver {
   void add_contacts(int k, const KVec &a, const KVec &b);
   void reduce_dots(SolverHost &host, int count, double *out);
   void minres(SolverHost &host);
+  bool direct(SolverHost &host);    // false (on every rank): not solved, then MINRES
+  void gather_direct(SolverHost &host);
+  bool scatter_direct(SolverHost &host);
+  double direct_memory_usage() const;
+  std::unique_ptr<DirectSystem> direct_;    // its gathered system (epd_solver_direct.cpp)
   void gather_system(const unsigned char *is_free);
   double find_images();
   void to_ghosts(SolverHost &host, double *values, int width);

@@ -109,6 +109,18 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
       set.group_size = (int) n;
     } else if (strcmp(key, "capture") == 0) {
       set.catch_captures = either(key, iarg + 1, "catch", "resolve");
+    } else if (strcmp(key, "solver") == 0) {
+      if (iarg + 1 >= narg)
+        fail(text("Illegal ", cmd, " command: solver expects auto, minres or direct"));
+      const char *value = arg[iarg + 1];
+      if (strcmp(value, "auto") == 0)
+        set.solver = epd::IntegrateSettings::Solver::Auto;
+      else if (strcmp(value, "minres") == 0)
+        set.solver = epd::IntegrateSettings::Solver::Minres;
+      else if (strcmp(value, "direct") == 0)
+        set.solver = epd::IntegrateSettings::Solver::Direct;
+      else
+        fail(text(style, " solver must be auto, minres or direct, got ", value));
     } else if (strcmp(key, "cg_tol") == 0) {
       set.cg_tol = positive(key, iarg + 1);
     } else {

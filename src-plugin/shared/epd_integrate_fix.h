@@ -259,6 +259,23 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
       if (fix->comm->nprocs > 1)
         MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_INT64_T, MPI_SUM, fix->world);
     }
+    void gather(const std::vector<double> &mine, std::vector<double> &all) override
+    {
+      const int nprocs = fix->comm->nprocs;
+      if (nprocs == 1) {
+        all = mine;
+        return;
+      }
+      counts.resize(nprocs);
+      offsets.resize(nprocs);
+      int count = (int) mine.size();
+      MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, fix->world);
+      int total = 0;
+      for (int r = 0; r < nprocs; r++) offsets[r] = total, total += counts[r];
+      all.resize(total);
+      MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), offsets.data(),
+                     MPI_DOUBLE, fix->world);
+    }
     void min(double *values, int count) override { reduce(values, count, MPI_MIN); }
     void max(double *values, int count) override { reduce(values, count, MPI_MAX); }
     void stop_at_lowest(epd::tag_t mine, const std::string &message) override
@@ -268,6 +285,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
 
    private:
     IntegrateFix *fix;
+    std::vector<int> counts, offsets;    // gather: per rank
     // (on one rank the identity: several reductions per solver iteration)
     void reduce(double *values, int count, MPI_Op op)
     {

@@ -34,6 +34,7 @@ struct Scene {
   std::vector<unsigned char> free_flag, constrained;
   std::vector<epd::Coupling> couplings;
   std::vector<epd::Contact> contacts;
+  std::vector<epd::tag_t> tags;
 
   explicit Scene(std::vector<double> r) : n((int) r.size()), radius(r)
   {
@@ -47,7 +48,7 @@ struct Scene {
     free_flag.assign(n, 1);
   }
 
-  void solve(double dt)
+  void solve(double dt, epd::LinearSolver method = epd::LinearSolver::Minres)
   {
     pv0.clear(), pf.clear(), pvout.clear(), pdx.clear();
     for (int i = 0; i < n; i++) {
@@ -59,9 +60,17 @@ struct Scene {
     }
     SerialHost host;
     epd::StepSolver solver;
+    solver.method = method;
+    tags.resize(n);
+    for (int i = 0; i < n; i++) tags[i] = i + 1;
+    solver.tag = tags.data();
     solver.advance(host, n, n, dt, steps, free_flag.data(), pv0.data(), pf.data(), couplings,
                    contacts, pvout.data(), pdx.data(), constrained);
+    iterations = solver.iterations;
+    residual = solver.residual;
   }
+  int iterations = 0;
+  double residual = 0.0;
 };
 
 epd::Contact pair_contact(int i, int j, double adhesion)
@@ -265,6 +274,110 @@ void test_periodic_images()
   check_true("periodic images: the exchange gives the same bits", exchanged == direct);
 }
 
+// The direct solve (gathered, sparse LU) against MINRES on a random deposit: 60 spheres of radii
+// 1-6 um on the electrode and on each other (a connected network of held pair and wall contacts,
+// with lubricated pairs between the others), pushed by random forces: the same velocities and
+// contact forces to 1e-9 of their scale. Then a redundant pair of rows (an electrode contact and a
+// fixed partner along the same normal): the normal velocity is held, the two forces share the load.
+void test_direct_solver()
+{
+  const int n = 60;
+  std::vector<double> radius(n);
+  std::uint64_t state = 12345;
+  auto uniform = [&]() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return (double) (state >> 11) * (1.0 / 9007199254740992.0);
+  };
+  for (double &r : radius) r = 1e-6 + 5e-6 * uniform();
+  auto build = [&](Scene &s) {
+    state = 999;
+    for (int i = 0; i < n; i++) {
+      const double g = epd::stokes_resistance(mu, radius[i]);
+      for (int d = 0; d < 3; d++) s.f[i][d] = g * 7e-8 * (2.0 * uniform() - 1.0);
+      if (i % 3 == 0) {    // on the electrode, pressed on
+        epd::Contact w;
+        w.i = i;
+        w.kind = epd::ContactKind::Wall;
+        w.n[0] = w.na[0] = 1.0;
+        w.touching = true;
+        w.adhesion = 1e3 * g * 7e-8;
+        s.contacts.push_back(w);
+      }
+      for (int j : {i - 1, i - 7}) {    // a chain and cross links: loops of contacts
+        if (j < 0) continue;
+        double nrm[3] = {2.0 * uniform() - 1.0, 2.0 * uniform() - 1.0, 2.0 * uniform() - 1.0};
+        const double len = std::sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+        epd::Contact c = pair_contact(i, j, 1e3 * g * 7e-8);
+        for (int d = 0; d < 3; d++) c.n[d] = c.na[d] = nrm[d] / len;
+        add_pair_contact(s.contacts, c);
+      }
+      if (i >= 3) {    // a lubricated neighbour that is not touching
+        const int j = i - 3;
+        const double beta = 50.0 * g * uniform();
+        const double nrm[3] = {0.6, 0.0, 0.8};
+        s.couplings.push_back({i, j, beta, {nrm[0], nrm[1], nrm[2]}});
+        s.couplings.push_back({j, i, beta, {-nrm[0], -nrm[1], -nrm[2]}});
+      }
+    }
+    // the self-resistance: Stokes plus the couplings' self parts
+    s.steps.clear();
+    for (int i = 0; i < n; i++) {
+      const double g = epd::stokes_resistance(mu, radius[i]);
+      double a[3][3] = {{g, 0, 0}, {0, g, 0}, {0, 0, g}};
+      for (const epd::Coupling &c : s.couplings)
+        if (c.i == i)
+          for (int d = 0; d < 3; d++)
+            for (int e = 0; e < 3; e++) a[d][e] += c.beta * c.n[d] * c.n[e];
+      s.steps.emplace_back(a, 0.0);
+    }
+  };
+  Scene iterative(radius), direct(radius);
+  build(iterative);
+  build(direct);
+  iterative.solve(0.1, epd::LinearSolver::Minres);
+  direct.solve(0.1, epd::LinearSolver::Direct);
+  double dv = 0.0, dl = 0.0, lscale = 0.0;
+  for (int i = 0; i < n; i++)
+    for (int d = 0; d < 3; d++)
+      dv = std::max(dv, std::fabs(direct.vout[i][d] - iterative.vout[i][d]));
+  for (size_t k = 0; k < direct.contacts.size(); k++) {
+    dl = std::max(dl, std::fabs(direct.contacts[k].lambda - iterative.contacts[k].lambda));
+    lscale = std::max(lscale, std::fabs(iterative.contacts[k].lambda));
+  }
+  check_true("direct solve: MINRES converged (residual <= 1e-12)", iterative.residual <= 1e-12);
+  check_true("direct solve: residual <= 1e-12", direct.residual <= 1e-12);
+  check_close("direct solve: velocities as MINRES (1e-9 v_inf)", dv, 0.0, 1e-9 * 7e-8, true);
+  check_close("direct solve: contact forces as MINRES (1e-9)", dl / lscale, 0.0, 1e-9, true);
+  bool mirrors = true;
+  for (size_t k = 0; k + 1 < direct.contacts.size(); k++)
+    if (direct.contacts[k + 1].mirror)
+      mirrors = mirrors && direct.contacts[k + 1].lambda == direct.contacts[k].lambda;
+  check_true("direct solve: a pair's two copies carry the same force", mirrors);
+
+  // Redundant rows: pressed onto the electrode and onto a fixed partner below it.
+  const double r = 3e-6, F = 2e-13;
+  Scene red({r, r});
+  red.free_flag[1] = 0;    // the fixed partner
+  red.f[0] = {-F, 1e-14, 0.0};
+  epd::Contact w;
+  w.i = 0;
+  w.kind = epd::ContactKind::Wall;
+  w.n[0] = w.na[0] = 1.0;
+  w.touching = true;
+  epd::Contact fixed = w;
+  fixed.kind = epd::ContactKind::Fixed;
+  fixed.j = 1;
+  red.contacts = {w, fixed};
+  red.solve(1.0, epd::LinearSolver::Direct);
+  const double g = epd::stokes_resistance(mu, r);
+  check_close("direct, redundant rows: normal velocity held", red.vout[0][0], 0.0, 1e-6 * F / g,
+              true);
+  check_close("direct, redundant rows: tangential velocity free", red.vout[0][1], 1e-14 / g, 1e-9,
+              false);
+  check_close("direct, redundant rows: the load shared",
+              red.contacts[0].lambda + red.contacts[1].lambda, F, 1e-12, false);
+}
+
 void test_lone_approach()
 {
   // Overdamped approach of R = 50 um from h0 = R to hmin = 1e-3 R under the field force
@@ -381,5 +494,6 @@ int main()
   test_wall_contact_and_coupling();
   test_lone_approach();
   test_periodic_images();
+  test_direct_solver();
   return epd_test::summary();
 }

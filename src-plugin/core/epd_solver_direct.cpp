@@ -1,0 +1,375 @@
+// The direct solve of epd::StepSolver: the KKT system of a sweep (system atoms and active contact
+// rows) gathered on every rank in one order fixed by the atom IDs, factorised by a sparse LU
+// (Eigen) and refined against the operator itself. Every rank solves the same matrix, so the
+// result has the same bits on any decomposition; no Krylov iteration depends on how the network
+// is conditioned (a deposit's Delassus operator is a weighted graph Laplacian: MINRES with a
+// diagonal preconditioner needs thousands of iterations on it).
+
+#include "epd_step_solver.h"
+
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseLU>
+#include <Eigen/SparseCholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <tuple>
+
+namespace epd {
+
+namespace {
+
+  // The rows' regularisation, relative to J W J^T: makes the matrix quasi-definite (the rows of a
+  // redundant network are dependent) while refinement removes its effect in a pass or two.
+  constexpr double kRegularisation = 1e-10;
+
+  // Records gathered from every rank, flat doubles (IDs are exact in a double up to 2^53).
+  struct AtomRecord {    // a system atom
+    static constexpr int kWidth = 16;
+    // id, right-hand side (3), W^-1 and W as xx yy zz xy xz yz
+  };
+  struct CouplingRecord {    // a lubrication coupling, from the side of the higher ID
+    static constexpr int kWidth = 6;
+    // id_i, id_j, beta, n (3)
+  };
+  struct RowRecord {    // an active contact row, from the non-mirror copy
+    static constexpr int kWidth = 9;
+    // id_i, id_j (0: an electrode), kind (0 electrode, 1 fixed partner, 2 pair: id_j an unknown),
+    // row (0 normal, 1 and 2 tangents), direction (3), right-hand side, preconditioner 1/(J W J^T)
+  };
+
+  // A row's key: the copy's atom, partner, contact kind, row and direction (a pair across two
+  // periodic images holds two contacts with the same IDs). The mirror copy looks up its twin by the
+  // reversed IDs and the negated direction (the same bits by construction, see epd::Contact).
+  using RowKey = std::tuple<double, double, double, double, double, double, double>;
+  RowKey row_key(const double *rec)
+  {
+    return RowKey(rec[0], rec[1], rec[2], rec[3], rec[4], rec[5], rec[6]);
+  }
+  double kind_code(ContactKind kind)
+  {
+    return kind == ContactKind::Wall ? 0.0 : kind == ContactKind::Fixed ? 1.0 : 2.0;
+  }
+
+  // Symmetric 3x3 from xx yy zz xy xz yz, applied to v.
+  void apply_sym(const double *s, const double *v, double *out)
+  {
+    out[0] = s[0] * v[0] + s[3] * v[1] + s[4] * v[2];
+    out[1] = s[3] * v[0] + s[1] * v[1] + s[5] * v[2];
+    out[2] = s[4] * v[0] + s[5] * v[1] + s[2] * v[2];
+  }
+
+  void sym_of(const double col[3][3], double *s)
+  {
+    s[0] = col[0][0], s[1] = col[1][1], s[2] = col[2][2];
+    s[3] = 0.5 * (col[0][1] + col[1][0]);
+    s[4] = 0.5 * (col[0][2] + col[2][0]);
+    s[5] = 0.5 * (col[1][2] + col[2][1]);
+  }
+
+}    // namespace
+
+struct DirectSystem {
+  std::vector<double> mine, atoms, couplings, rows;    // gathered records
+  std::vector<double> ids;                             // sorted IDs of the system atoms
+  std::vector<int> atom_order, coupling_order, row_order;
+  std::vector<RowKey> row_keys;    // sorted
+  std::vector<int> slots;          // per active row of this rank: its unknown
+  std::vector<Eigen::Triplet<double>> entries;
+  Eigen::SparseMatrix<double> lower, full;    // the regularised matrix: lower triangle; all (LU)
+  std::vector<int> outer, inner;              // the pattern that ldlt was analysed for
+  bool analysed = false, same_pattern = false;
+  // LDL^T of the regularised (quasi-definite) matrix; a pivoting LU if that does not converge
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
+  Eigen::VectorXd rhs, solution, best, residual, correction, product, weight, delta;
+  std::vector<double> gains;    // per atom: W (xx yy zz xy xz yz), the norm's weights
+  int natoms = 0, nrows = 0;
+
+  int index_of(double id) const
+  {
+    auto it = std::lower_bound(ids.begin(), ids.end(), id);
+    return (it != ids.end() && *it == id) ? (int) (it - ids.begin()) : -1;
+  }
+  bool assemble();
+  double solve(double tol, int &passes);
+
+  double memory_usage() const
+  {
+    double bytes = 0.0;
+    for (const std::vector<double> *a : {&mine, &atoms, &couplings, &rows, &ids, &gains})
+      bytes += (double) a->capacity() * sizeof(double);
+    bytes += (double) (atom_order.capacity() + coupling_order.capacity() + row_order.capacity() +
+                       slots.capacity()) *
+             sizeof(int);
+    bytes += (double) row_keys.capacity() * sizeof(RowKey) +
+             (double) entries.capacity() * sizeof(Eigen::Triplet<double>);
+    bytes += (double) (lower.nonZeros() + full.nonZeros()) * (sizeof(double) + sizeof(int)) +
+             (double) (outer.capacity() + inner.capacity()) * sizeof(int);
+    return bytes;
+  }
+};
+
+StepSolver::StepSolver() = default;
+StepSolver::~StepSolver() = default;
+
+double StepSolver::direct_memory_usage() const
+{
+  return direct_ ? direct_->memory_usage() : 0.0;
+}
+
+// Gathers this rank's records of one kind (`count` records of `width`) into `all`, sorted by
+// `less` into `order`.
+template <class Less>
+static void gather_sorted(SolverHost &host, std::vector<double> &mine, std::vector<double> &all,
+                          int width, std::vector<int> &order, Less less)
+{
+  host.gather(mine, all);
+  const int count = (int) (all.size() / width);
+  order.resize(count);
+  for (int k = 0; k < count; k++) order[k] = k;
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return less(&all[(size_t) a * width], &all[(size_t) b * width]); });
+}
+
+bool StepSolver::direct(SolverHost &host)
+{
+  if (!tag) return false;
+  if (!direct_) direct_ = std::make_unique<DirectSystem>();
+  DirectSystem &s = *direct_;
+  gather_direct(host);
+  // (a row or partner that cannot be placed: cannot happen, but then MINRES, on every rank alike)
+  if (!s.assemble()) return false;
+  const double least = s.solve(tol, iterations);
+  if (!std::isfinite(least)) return false;
+  residual = least;
+  return scatter_direct(host);
+}
+
+// This rank's records of the system atoms, couplings and active rows, gathered from every rank
+// and put in the order of the IDs.
+void StepSolver::gather_direct(SolverHost &host)
+{
+  DirectSystem &s = *direct_;
+  const std::vector<ExponentialStep> &steps = *steps_;
+  const std::vector<Contact> &contacts = *contacts_;
+  const int ncontacts = (int) contacts.size();
+  s.mine.clear();
+  for (int i : system_) {
+    const double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    double inverse[3][3], gain[3][3], sym[6];
+    for (int d = 0; d < 3; d++) {
+      steps[i].apply_inverse_gain(e[d], inverse[d]);
+      steps[i].apply_gain(e[d], gain[d]);
+    }
+    s.mine.push_back((double) tag[i]);
+    for (int d = 0; d < 3; d++) s.mine.push_back(b_.v[3 * i + d]);
+    sym_of(inverse, sym);
+    s.mine.insert(s.mine.end(), sym, sym + 6);
+    sym_of(gain, sym);
+    s.mine.insert(s.mine.end(), sym, sym + 6);
+  }
+  const int aw = AtomRecord::kWidth;
+  gather_sorted(host, s.mine, s.atoms, aw, s.atom_order,
+                [](const double *a, const double *b) { return a[0] < b[0]; });
+  s.natoms = (int) s.atom_order.size();
+  s.ids.resize(s.natoms);
+  for (int a = 0; a < s.natoms; a++) s.ids[a] = s.atoms[(size_t) s.atom_order[a] * aw];
+
+  s.mine.clear();
+  for (const Coupling &c : *couplings_) {
+    if (tag[c.i] < tag[c.j]) continue;    // the lower triangle's side (an image of itself: both)
+    const double rec[CouplingRecord::kWidth] = {
+        (double) tag[c.i], (double) tag[c.j], c.beta, c.n[0], c.n[1], c.n[2]};
+    s.mine.insert(s.mine.end(), rec, rec + CouplingRecord::kWidth);
+  }
+  const int cw = CouplingRecord::kWidth;
+  gather_sorted(host, s.mine, s.couplings, cw, s.coupling_order,
+                [](const double *a, const double *b) {
+                  return std::lexicographical_compare(a, a + CouplingRecord::kWidth, b,
+                                                      b + CouplingRecord::kWidth);
+                });
+
+  s.mine.clear();
+  for (int k : active_) {
+    const Contact &c = contacts[contact_of(k)];
+    if (c.mirror) continue;
+    const int row = (k < ncontacts) ? 0 : 1 + (k - ncontacts) % 2;
+    const double *dir = (row == 0) ? c.n : c.t[row - 1];
+    const double rec[RowRecord::kWidth] = {(double) tag[c.i],
+                                           c.kind == ContactKind::Wall ? 0.0 : (double) tag[c.j],
+                                           kind_code(c.kind),
+                                           (double) row,
+                                           dir[0],
+                                           dir[1],
+                                           dir[2],
+                                           b_.l[k],
+                                           precond_[k]};
+    s.mine.insert(s.mine.end(), rec, rec + RowRecord::kWidth);
+  }
+  const int rw = RowRecord::kWidth;
+  gather_sorted(host, s.mine, s.rows, rw, s.row_order,
+                [](const double *a, const double *b) { return row_key(a) < row_key(b); });
+  s.nrows = (int) s.row_order.size();
+  s.row_keys.resize(s.nrows);
+  for (int r = 0; r < s.nrows; r++) s.row_keys[r] = row_key(&s.rows[(size_t) s.row_order[r] * rw]);
+}
+
+// The lower triangle of the matrix [K -J^T; -J -delta] from the records (K: W^-1 on the diagonal
+// blocks, -beta n n^T off them; delta = 1e-10 J W J^T regularises the rows, which are dependent
+// in a redundant network), its right-hand side and the weights of the preconditioner's norm (W;
+// 1 / J W J^T). False if a row or partner cannot be placed.
+bool DirectSystem::assemble()
+{
+  // (two rows of one key could not be told apart)
+  if (std::adjacent_find(row_keys.begin(), row_keys.end()) != row_keys.end()) return false;
+  const int aw = AtomRecord::kWidth, cw = CouplingRecord::kWidth, rw = RowRecord::kWidth;
+  const int nv = 3 * natoms, n = nv + nrows;
+  entries.clear();
+  rhs.resize(n);
+  weight.resize(n);    // the rows' (the atoms' are their gains W)
+  delta.resize(n);
+  gains.resize(6 * (size_t) natoms);
+  for (int a = 0; a < natoms; a++) {
+    const double *rec = &atoms[(size_t) atom_order[a] * aw];
+    const double *inv = rec + 4;
+    for (int d = 0; d < 3; d++) rhs[3 * a + d] = rec[1 + d], delta[3 * a + d] = 0.0;
+    const int ij[6][2] = {{0, 0}, {1, 1}, {2, 2}, {1, 0}, {2, 0}, {2, 1}};
+    for (int m = 0; m < 6; m++) entries.emplace_back(3 * a + ij[m][0], 3 * a + ij[m][1], inv[m]);
+    std::copy(rec + 10, rec + 16, &gains[6 * (size_t) a]);
+  }
+  for (int k : coupling_order) {
+    const double *rec = &couplings[(size_t) k * cw];
+    const int a = index_of(rec[0]), b = index_of(rec[1]);    // a >= b (IDs sorted)
+    if (a < 0 || b < 0) return false;    // (a partner outside the system: cannot happen)
+    for (int d = 0; d < 3; d++)
+      for (int e = 0; e < 3; e++)
+        if (a != b || e <= d)    // (an image of itself: the lower half of its diagonal block)
+          entries.emplace_back(3 * a + d, 3 * b + e, -rec[2] * rec[3 + d] * rec[3 + e]);
+  }
+  for (int r = 0; r < nrows; r++) {
+    const double *rec = &rows[(size_t) row_order[r] * rw];
+    const int a = index_of(rec[0]);
+    const bool pair = rec[2] == 2.0;
+    const int b = pair ? index_of(rec[1]) : -1;
+    if (a < 0 || (pair && b < 0)) return false;
+    for (int d = 0; d < 3; d++) {
+      entries.emplace_back(nv + r, 3 * a + d, -rec[4 + d]);
+      if (b >= 0) entries.emplace_back(nv + r, 3 * b + d, rec[4 + d]);
+    }
+    rhs[nv + r] = rec[7];
+    weight[nv + r] = rec[8];
+    delta[nv + r] = rec[8] > 0.0 ? kRegularisation / rec[8] : 0.0;
+    entries.emplace_back(nv + r, nv + r, -delta[nv + r]);
+  }
+  lower.resize(n, n);
+  lower.setFromTriplets(entries.begin(), entries.end());
+  // The ordering and symbolic factorisation are kept while the pattern stays (sweeps and steps
+  // of a resting deposit).
+  same_pattern = analysed && outer.size() == (size_t) n + 1 &&
+                 inner.size() == (size_t) lower.nonZeros() &&
+                 std::equal(outer.begin(), outer.end(), lower.outerIndexPtr()) &&
+                 std::equal(inner.begin(), inner.end(), lower.innerIndexPtr());
+  if (!same_pattern) {
+    outer.assign(lower.outerIndexPtr(), lower.outerIndexPtr() + n + 1);
+    inner.assign(lower.innerIndexPtr(), lower.innerIndexPtr() + lower.nonZeros());
+  }
+  return true;
+}
+
+// Factorises the regularised matrix and solves, refined against the matrix itself; the relative
+// residual in the preconditioner's norm (HUGE_VAL: not solved), the solution in `best`.
+double DirectSystem::solve(double tol, int &passes)
+{
+  const int nv = 3 * natoms;
+  // the matrix itself: the regularised one plus delta on the rows' diagonal
+  auto apply_matrix = [&](const Eigen::VectorXd &x, Eigen::VectorXd &out) {
+    out = lower.selfadjointView<Eigen::Lower>() * x;
+    out += delta.cwiseProduct(x);
+  };
+  // The preconditioner's norm of a vector of the system (the norm MINRES reports).
+  auto norm = [&](const Eigen::VectorXd &v) {
+    double sum = 0.0;
+    for (int a = 0; a < natoms; a++) {
+      double mv[3];
+      apply_sym(&gains[6 * (size_t) a], &v[3 * a], mv);
+      sum += v[3 * a] * mv[0] + v[3 * a + 1] * mv[1] + v[3 * a + 2] * mv[2];
+    }
+    for (int r = 0; r < nrows; r++) sum += v[nv + r] * v[nv + r] * weight[nv + r];
+    return std::sqrt(std::max(sum, 0.0));
+  };
+
+  const double bnorm = norm(rhs);
+  auto relative = [&](const Eigen::VectorXd &r) { return (bnorm > 0.0) ? norm(r) / bnorm : 0.0; };
+  // Solves with a factorisation of the regularised matrix, refined against the matrix itself: a
+  // redundant network's dependent rows leave a residual that refinement cannot reduce (then the
+  // least is kept); the others converge in a pass or two. Returns the relative residual.
+  auto refined = [&](auto &factor) {
+    solution = factor.solve(rhs);
+    apply_matrix(solution, product);
+    residual = rhs - product;
+    double least = relative(residual);
+    best = solution;
+    for (int pass = 0; pass < 8 && least > tol && std::isfinite(least); pass++) {
+      correction = factor.solve(residual);
+      solution += correction;
+      apply_matrix(solution, product);
+      residual = rhs - product;
+      const double res = relative(residual), previous = least;
+      passes++;
+      if (res < least) least = res, best = solution;
+      if (!(res < 0.5 * previous)) break;    // no longer falling
+    }
+    return std::isfinite(least) ? least : HUGE_VAL;
+  };
+  // The LDL^T needs no pivoting on a quasi-definite matrix (K positive definite, the rows'
+  // diagonal negative); the LU is the fallback for a factorisation that loses its accuracy.
+  double least = HUGE_VAL;
+  if (!same_pattern) ldlt.analyzePattern(lower);
+  analysed = ldlt.info() == Eigen::Success;
+  if (analysed) ldlt.factorize(lower);
+  if (analysed && ldlt.info() == Eigen::Success) least = refined(ldlt);
+  if (!(least <= std::sqrt(tol))) {
+    const Eigen::VectorXd kept = best;
+    full = lower.selfadjointView<Eigen::Lower>();
+    lu.analyzePattern(full);
+    lu.factorize(full);
+    const double was = least;
+    if (lu.info() == Eigen::Success) least = std::min(least, refined(lu));
+    if (least == was && std::isfinite(was)) best = kept;
+  }
+  return std::isfinite(least) ? least : HUGE_VAL;
+}
+
+// This rank's entries of the solution; false (on every rank) if a row of some rank is not found.
+bool StepSolver::scatter_direct(SolverHost &host)
+{
+  DirectSystem &s = *direct_;
+  const std::vector<Contact> &contacts = *contacts_;
+  const int ncontacts = (int) contacts.size(), nv = 3 * s.natoms;
+  s.slots.clear();
+  double missing = 0.0;
+  for (int k : active_) {
+    const Contact &c = contacts[contact_of(k)];
+    const int row = (k < ncontacts) ? 0 : 1 + (k - ncontacts) % 2;
+    const double *dir = (row == 0) ? c.n : c.t[row - 1];
+    const double sign = c.mirror ? -1.0 : 1.0;
+    const double partner = c.kind == ContactKind::Wall ? 0.0 : (double) tag[c.j];
+    const RowKey key(c.mirror ? partner : (double) tag[c.i], c.mirror ? (double) tag[c.i] : partner,
+                     kind_code(c.kind), (double) row, sign * dir[0], sign * dir[1], sign * dir[2]);
+    auto it = std::lower_bound(s.row_keys.begin(), s.row_keys.end(), key);
+    const bool found = it != s.row_keys.end() && *it == key;
+    s.slots.push_back(found ? nv + (int) (it - s.row_keys.begin()) : -1);
+    missing += found ? 0.0 : 1.0;
+  }
+  host.sum(&missing, 1);
+  if (missing > 0.0) return false;
+  for (int i : system_) {
+    const int a = s.index_of((double) tag[i]);
+    for (int d = 0; d < 3; d++) x_.v[3 * i + d] = s.best[3 * a + d];
+  }
+  for (size_t m = 0; m < active_.size(); m++) x_.l[active_[m]] = s.best[s.slots[m]];
+  return true;
+}
+
+}    // namespace epd
