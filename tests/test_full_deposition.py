@@ -7,7 +7,8 @@
   particles roll into the hollows); the same with friction 0.3;
 * in.dense_2k reduced to 216 spheres at 10 % solids (250 times the paper's concentration),
   deposit freeze: full deposition, no overlap; deposit contact: every particle deposited within
-  6,000 steps (the direct solve of the deposit's contact network), no overlap, speeds bounded;
+  7,000 steps (the direct solve of the deposit's contact network), no overlap, speeds bounded;
+  deposit contact friction 0.3: full deposition at rest;
 * the paper scene's deposition times converge: xfrac 0.01 (the deck's default) within 1e-3 of
   xfrac 0.001.
 """
@@ -124,10 +125,10 @@ def test_dense_scene_freeze(workdir):
 
 def test_dense_scene_contact_deposits(workdir):
     """The same 216 spheres with deposit contact: every one deposited (f_integ = 216) by step
-    6,000, where the deposit is one network of ~600 held contacts (the direct solve; MINRES took
-    17x the CPU time to get there), none overlapping, and none faster than a few v_inf (they
+    7,000 (measured: step 6,250, t = 1,217 s), where the deposit is one network of ~600 held
+    contacts (the direct solve; MINRES took 17x the CPU time to get there), none overlapping, and none faster than a few v_inf (they
     slide and roll over the deposit under the field; the rest phase is not part of the test)."""
-    res = run("dense_2k", workdir, nx=6, ny=6, nz=6, deposit="contact", maxsteps=6000,
+    res = run("dense_2k", workdir, nx=6, ny=6, nz=6, deposit="contact", maxsteps=7000,
               nthermo=100)
     th = res.thermo()
     assert th["f_integ"][-1] == 216, th["f_integ"][-1]
@@ -138,6 +139,31 @@ def test_dense_scene_contact_deposits(workdir):
     vinf = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3
     speed = np.linalg.norm(np.c_[frame["vx"], frame["vy"], frame["vz"]], axis=1)
     assert speed.max() < 5.0 * vinf, speed.max() / vinf
+
+
+def test_dense_scene_friction_rests(workdir):
+    """The same 216 spheres with deposit contact friction 0.3: full deposition at rest (fix halt
+    on f_integ[11] = 216; measured: step 1,404, 8 s). The friction load includes the adhesion
+    (1e7 field forces), so a particle sticks where it lands: every one is at the held gap from the
+    deposit or the electrode, none overlaps, and none moves faster than the rest criterion
+    (1e-3 of v_inf)."""
+    res = run("dense_2k", workdir, nx=6, ny=6, nz=6, deposit="contact", friction=0.3,
+              maxsteps=20000, nthermo=100)
+    assert "Fix halt condition" in res.output    # f_integ[11] = 216
+    frame, P = final_state(workdir / "dump.dense_2k.final")
+    a = 14.6e-6
+    check_deposit(workdir, frame, P, "deposition.dense.log", (None, 6 * a, 6 * a))
+    # every particle at the held gap (<= 1.5 hmin) from the electrode or another particle
+    R = frame["radius"]
+    d = P[:, None, :] - P[None, :, :]
+    d[..., 1:] -= 6 * a * np.round(d[..., 1:] / (6 * a))
+    gaps = np.linalg.norm(d, axis=2) - (R[:, None] + R[None, :])
+    np.fill_diagonal(gaps, np.inf)
+    nearest = np.minimum(gaps.min(axis=1), P[:, 0] - R)
+    assert nearest.max() <= 1.5 * HMIN * (1 + 1e-6), nearest.max()
+    vinf = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3
+    speed = np.linalg.norm(np.c_[frame["vx"], frame["vy"], frame["vz"]], axis=1)
+    assert speed.max() < 1e-3 * vinf, speed.max() / vinf
 
 
 def test_paper_scene_converges_in_xfrac(workdir):

@@ -46,7 +46,7 @@ def resumed_paper_deck() -> str:
 
 def test_failed_contact_solve_is_retaken(workdir):
     # (500 steps: the first failing solve that a cycling active set no longer causes, see the
-    # contacts' `released`, comes at step 44,965)
+    # contacts' `released`, comes at step 44,578)
     res = run_lammps(resumed_paper_deck(), workdir, timeout=400,
                      args=("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
                            "-var", "nthermo", "1", "-var", "maxsteps", "500",
@@ -71,9 +71,9 @@ def test_failed_contact_solve_is_retaken(workdir):
 
 
 def test_retaken_step_is_the_same_on_two_ranks(workdir):
-    """With `reproducible yes` (newton off) the same scene retakes its first failing step at
-    step 44,965 on 1 and on 2 ranks alike: the failure test reads global numbers only (the
-    solve's residual and sweeps), so every rank retakes together, and the runs stay identical."""
+    """With `reproducible yes` (newton off) the same scene retakes its first failing step on 1
+    and on 2 ranks alike: the failure test reads global numbers only (the solve's residual and
+    sweeps), so every rank retakes together, and the runs stay identical."""
     args = ("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
             "-var", "nthermo", "1", "-var", "maxsteps", "500", "-var", "newton", "off",
             "-var", "reproducible", "yes", "-var", "solver", "minres")
@@ -104,3 +104,36 @@ def test_direct_solve_needs_no_retake(workdir):
     assert speed.max() < 0.05 * V_INF, speed.max() / V_INF
     gap = frame["x"] - frame["radius"]
     assert np.all(gap < 0.1 * frame["radius"]), (gap / frame["radius"]).max()
+
+
+def test_restart_after_retake_continues_exactly(workdir):
+    """The steps after a retaken one are capped (the cap doubles per step, f_integ[6] = 7); the
+    cap is state of the run that the restart file keeps. The retake case with `solver minres`,
+    stopped (fix halt) at the end of its first retaken step, write_restart, 10 more steps in the
+    same LAMMPS run; and a new run from that restart file for the same 10 steps: the same steps
+    (1e-9), the first one capped in both, and the same time."""
+    n2 = 10
+    args = ("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
+            "-var", "nthermo", "1", "-var", "maxsteps", "500", "-var", "solver", "minres")
+    deck = resumed_paper_deck().replace("f_integ[12]", "f_integ[6] f_integ[12]", 1)
+    assert "run             ${maxsteps}" in deck
+    unbroken = deck.replace(
+        "run             ${maxsteps}",
+        "variable nretake equal f_integ[12]\n"
+        "fix retaken all halt 1 v_nretake > 0 error continue\n"
+        "run ${maxsteps}\nunfix retaken\nwrite_restart state.restart\n"
+        f"run {n2}")
+    full = run_lammps(unbroken, workdir / "unbroken", timeout=400, args=args)
+    assert full.returncode == 0 and not full.error_lines, full.error_lines
+    assert full.thermo(0)["f_integ[12]"][-1] >= 1, "no retake: regenerate the fixture"
+    continued = deck.replace(str(FIXTURE), str(workdir / "unbroken" / "state.restart"))
+    continued = continued.replace("run             ${maxsteps}", f"run {n2}")
+    split = run_lammps(continued, workdir / "continued", timeout=400, args=args)
+    assert split.returncode == 0 and not split.error_lines, split.error_lines
+    tf, ts = full.thermo(1), split.thermo(0)
+    assert tf["f_integ[6]"][0] == 7, "the step after the retake is not capped"
+    assert np.array_equal(tf["Step"], ts["Step"])
+    dev = np.abs(ts["Dt"] / tf["Dt"] - 1.0)
+    assert dev.max() <= 1e-9, (ts["Step"][np.argmax(dev)], ts["Dt"], tf["Dt"])
+    assert np.array_equal(ts["f_integ[6]"], tf["f_integ[6]"])
+    assert abs(ts["Time"][-1] / tf["Time"][-1] - 1.0) <= 1e-12

@@ -77,6 +77,10 @@ class Integrator {
   // is the step that was taken, which the host must then apply to its clock.
   void advance(double dt, double t_start, std::uint64_t step, std::vector<DepositionEvent> &events);
   double step_taken() const { return dt_taken; }
+  // The cap on the next steps after a retaken one (HUGE_VAL: none), state of the run that a
+  // restart file keeps.
+  double retake_step_cap() const { return retake_cap; }
+  void restore_retake_step_cap(double cap) { retake_cap = cap; }
   // After assemble_start() at the end of a step: the step history of the next stiffness estimate.
   void remember_step();
 

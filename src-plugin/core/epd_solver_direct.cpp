@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <tuple>
 
 namespace epd {
@@ -24,18 +25,19 @@ namespace {
   constexpr double kRegularisation = 1e-10;
 
   // Records gathered from every rank, flat doubles (IDs are exact in a double up to 2^53).
-  struct AtomRecord {    // a system atom
-    static constexpr int kWidth = 16;
-    // id, right-hand side (3), W^-1 and W as xx yy zz xy xz yz
+  // (the offsets of the fields in a record)
+  struct AtomRecord {    // a system atom: W^-1 and W as xx yy zz xy xz yz
+    static constexpr int kId = 0, kRhs = 1, kInverseGain = 4, kGain = 10, kWidth = 16;
   };
   struct CouplingRecord {    // a lubrication coupling, from the side of the higher ID
-    static constexpr int kWidth = 6;
-    // id_i, id_j, beta, n (3)
+    static constexpr int kIdI = 0, kIdJ = 1, kBeta = 2, kNormal = 3, kWidth = 6;
   };
-  struct RowRecord {    // an active contact row, from the non-mirror copy
-    static constexpr int kWidth = 9;
-    // id_i, id_j (0: an electrode), kind (0 electrode, 1 fixed partner, 2 pair: id_j an unknown),
-    // row (0 normal, 1 and 2 tangents), direction (3), right-hand side, preconditioner 1/(J W J^T)
+  // An active contact row, from the non-mirror copy: partner 0 for an electrode; kind 0
+  // electrode, 1 fixed partner, 2 pair (the partner an unknown); row 0 normal, 1 and 2 tangents;
+  // the preconditioner's weight 1/(J W J^T). Its first kKeyWidth fields are its key.
+  struct RowRecord {
+    static constexpr int kIdI = 0, kIdJ = 1, kKind = 2, kRow = 3, kDirection = 4, kRhs = 7,
+                         kWeight = 8, kWidth = 9, kKeyWidth = 7;
   };
 
   // A row's key: the copy's atom, partner, contact kind, row and direction (a pair across two
@@ -44,6 +46,7 @@ namespace {
   using RowKey = std::tuple<double, double, double, double, double, double, double>;
   RowKey row_key(const double *rec)
   {
+    static_assert(RowRecord::kKeyWidth == 7, "a key of seven fields");
     return RowKey(rec[0], rec[1], rec[2], rec[3], rec[4], rec[5], rec[6]);
   }
   double kind_code(ContactKind kind)
@@ -69,6 +72,28 @@ namespace {
 
 }    // namespace
 
+// LDL^T of the regularised (quasi-definite) matrix, with the pattern it was analysed for (the
+// fill-reducing ordering and the symbolic factorisation are kept while the pattern recurs).
+struct PatternFactor {
+  std::vector<int> outer, inner;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
+  bool analysed = false;
+  std::uint64_t last_use = 0;
+
+  bool matches(const Eigen::SparseMatrix<double> &m) const
+  {
+    return analysed && outer.size() == (size_t) m.outerSize() + 1 &&
+           inner.size() == (size_t) m.nonZeros() &&
+           std::equal(outer.begin(), outer.end(), m.outerIndexPtr()) &&
+           std::equal(inner.begin(), inner.end(), m.innerIndexPtr());
+  }
+};
+
+// The sweeps of a step alternate between a few active sets (the contacts held at its start, then
+// with those it closes; the predictor and the corrector pass alike), and a resting deposit keeps
+// them from step to step: their analyses are kept, the least recently used one replaced.
+constexpr int kKeptPatterns = 4;
+
 struct DirectSystem {
   std::vector<double> mine, atoms, couplings, rows;    // gathered records
   std::vector<double> ids;                             // sorted IDs of the system atoms
@@ -77,10 +102,10 @@ struct DirectSystem {
   std::vector<int> slots;          // per active row of this rank: its unknown
   std::vector<Eigen::Triplet<double>> entries;
   Eigen::SparseMatrix<double> lower, full;    // the regularised matrix: lower triangle; all (LU)
-  std::vector<int> outer, inner;              // the pattern that ldlt was analysed for
-  bool analysed = false, same_pattern = false;
-  // LDL^T of the regularised (quasi-definite) matrix; a pivoting LU if that does not converge
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
+  PatternFactor factors[kKeptPatterns];
+  PatternFactor *factor = nullptr;    // the one of the current pattern
+  std::uint64_t uses = 0;
+  // a pivoting LU if the LDL^T does not converge
   Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
   Eigen::VectorXd rhs, solution, best, residual, correction, product, weight, delta;
   std::vector<double> gains;    // per atom: W (xx yy zz xy xz yz), the norm's weights
@@ -104,8 +129,14 @@ struct DirectSystem {
              sizeof(int);
     bytes += (double) row_keys.capacity() * sizeof(RowKey) +
              (double) entries.capacity() * sizeof(Eigen::Triplet<double>);
-    bytes += (double) (lower.nonZeros() + full.nonZeros()) * (sizeof(double) + sizeof(int)) +
-             (double) (outer.capacity() + inner.capacity()) * sizeof(int);
+    bytes += (double) (lower.nonZeros() + full.nonZeros()) * (sizeof(double) + sizeof(int));
+    for (const PatternFactor &f : factors) {
+      bytes += (double) (f.outer.capacity() + f.inner.capacity()) * sizeof(int);
+      if (f.analysed)    // L (values and row indices); per unknown D, the ordering, the tree
+        bytes += (double) f.ldlt.matrixL().nestedExpression().nonZeros() *
+                     (sizeof(double) + sizeof(int)) +
+                 (double) f.outer.size() * (sizeof(double) + 5 * sizeof(int));
+    }
     return bytes;
   }
 };
@@ -170,11 +201,13 @@ void StepSolver::gather_direct(SolverHost &host)
     s.mine.insert(s.mine.end(), sym, sym + 6);
   }
   const int aw = AtomRecord::kWidth;
-  gather_sorted(host, s.mine, s.atoms, aw, s.atom_order,
-                [](const double *a, const double *b) { return a[0] < b[0]; });
+  gather_sorted(host, s.mine, s.atoms, aw, s.atom_order, [](const double *a, const double *b) {
+    return a[AtomRecord::kId] < b[AtomRecord::kId];
+  });
   s.natoms = (int) s.atom_order.size();
   s.ids.resize(s.natoms);
-  for (int a = 0; a < s.natoms; a++) s.ids[a] = s.atoms[(size_t) s.atom_order[a] * aw];
+  for (int a = 0; a < s.natoms; a++)
+    s.ids[a] = s.atoms[(size_t) s.atom_order[a] * aw + AtomRecord::kId];
 
   s.mine.clear();
   for (const Coupling &c : *couplings_) {
@@ -232,48 +265,53 @@ bool DirectSystem::assemble()
   gains.resize(6 * (size_t) natoms);
   for (int a = 0; a < natoms; a++) {
     const double *rec = &atoms[(size_t) atom_order[a] * aw];
-    const double *inv = rec + 4;
-    for (int d = 0; d < 3; d++) rhs[3 * a + d] = rec[1 + d], delta[3 * a + d] = 0.0;
+    const double *inv = rec + AtomRecord::kInverseGain;
+    for (int d = 0; d < 3; d++) rhs[3 * a + d] = rec[AtomRecord::kRhs + d], delta[3 * a + d] = 0.0;
     const int ij[6][2] = {{0, 0}, {1, 1}, {2, 2}, {1, 0}, {2, 0}, {2, 1}};
     for (int m = 0; m < 6; m++) entries.emplace_back(3 * a + ij[m][0], 3 * a + ij[m][1], inv[m]);
-    std::copy(rec + 10, rec + 16, &gains[6 * (size_t) a]);
+    std::copy(rec + AtomRecord::kGain, rec + AtomRecord::kGain + 6, &gains[6 * (size_t) a]);
   }
   for (int k : coupling_order) {
     const double *rec = &couplings[(size_t) k * cw];
-    const int a = index_of(rec[0]), b = index_of(rec[1]);    // a >= b (IDs sorted)
+    const double *n = rec + CouplingRecord::kNormal;
+    // (a >= b: IDs sorted)
+    const int a = index_of(rec[CouplingRecord::kIdI]), b = index_of(rec[CouplingRecord::kIdJ]);
     if (a < 0 || b < 0) return false;    // (a partner outside the system: cannot happen)
     for (int d = 0; d < 3; d++)
       for (int e = 0; e < 3; e++)
         if (a != b || e <= d)    // (an image of itself: the lower half of its diagonal block)
-          entries.emplace_back(3 * a + d, 3 * b + e, -rec[2] * rec[3 + d] * rec[3 + e]);
+          entries.emplace_back(3 * a + d, 3 * b + e, -rec[CouplingRecord::kBeta] * n[d] * n[e]);
   }
   for (int r = 0; r < nrows; r++) {
     const double *rec = &rows[(size_t) row_order[r] * rw];
-    const int a = index_of(rec[0]);
-    const bool pair = rec[2] == 2.0;
-    const int b = pair ? index_of(rec[1]) : -1;
+    const double *dir = rec + RowRecord::kDirection;
+    const int a = index_of(rec[RowRecord::kIdI]);
+    const bool pair = rec[RowRecord::kKind] == kind_code(ContactKind::Pair);
+    const int b = pair ? index_of(rec[RowRecord::kIdJ]) : -1;
     if (a < 0 || (pair && b < 0)) return false;
     for (int d = 0; d < 3; d++) {
-      entries.emplace_back(nv + r, 3 * a + d, -rec[4 + d]);
-      if (b >= 0) entries.emplace_back(nv + r, 3 * b + d, rec[4 + d]);
+      entries.emplace_back(nv + r, 3 * a + d, -dir[d]);
+      if (b >= 0) entries.emplace_back(nv + r, 3 * b + d, dir[d]);
     }
-    rhs[nv + r] = rec[7];
-    weight[nv + r] = rec[8];
-    delta[nv + r] = rec[8] > 0.0 ? kRegularisation / rec[8] : 0.0;
+    rhs[nv + r] = rec[RowRecord::kRhs];
+    weight[nv + r] = rec[RowRecord::kWeight];
+    delta[nv + r] = weight[nv + r] > 0.0 ? kRegularisation / weight[nv + r] : 0.0;
     entries.emplace_back(nv + r, nv + r, -delta[nv + r]);
   }
   lower.resize(n, n);
   lower.setFromTriplets(entries.begin(), entries.end());
-  // The ordering and symbolic factorisation are kept while the pattern stays (sweeps and steps
-  // of a resting deposit).
-  same_pattern = analysed && outer.size() == (size_t) n + 1 &&
-                 inner.size() == (size_t) lower.nonZeros() &&
-                 std::equal(outer.begin(), outer.end(), lower.outerIndexPtr()) &&
-                 std::equal(inner.begin(), inner.end(), lower.innerIndexPtr());
-  if (!same_pattern) {
-    outer.assign(lower.outerIndexPtr(), lower.outerIndexPtr() + n + 1);
-    inner.assign(lower.innerIndexPtr(), lower.innerIndexPtr() + lower.nonZeros());
+  factor = nullptr;
+  for (PatternFactor &f : factors)
+    if (f.matches(lower)) factor = &f;
+  if (!factor) {
+    factor = &factors[0];
+    for (PatternFactor &f : factors)
+      if (f.last_use < factor->last_use) factor = &f;
+    factor->outer.assign(lower.outerIndexPtr(), lower.outerIndexPtr() + n + 1);
+    factor->inner.assign(lower.innerIndexPtr(), lower.innerIndexPtr() + lower.nonZeros());
+    factor->analysed = false;
   }
+  factor->last_use = ++uses;
   return true;
 }
 
@@ -325,10 +363,13 @@ double DirectSystem::solve(double tol, int &passes)
   // The LDL^T needs no pivoting on a quasi-definite matrix (K positive definite, the rows'
   // diagonal negative); the LU is the fallback for a factorisation that loses its accuracy.
   double least = HUGE_VAL;
-  if (!same_pattern) ldlt.analyzePattern(lower);
-  analysed = ldlt.info() == Eigen::Success;
-  if (analysed) ldlt.factorize(lower);
-  if (analysed && ldlt.info() == Eigen::Success) least = refined(ldlt);
+  auto &ldlt = factor->ldlt;
+  if (!factor->analysed) {
+    ldlt.analyzePattern(lower);
+    factor->analysed = ldlt.info() == Eigen::Success;
+  }
+  if (factor->analysed) ldlt.factorize(lower);
+  if (factor->analysed && ldlt.info() == Eigen::Success) least = refined(ldlt);
   if (!(least <= std::sqrt(tol))) {
     const Eigen::VectorXd kept = best;
     full = lower.selfadjointView<Eigen::Lower>();

@@ -79,7 +79,11 @@ struct Contact {
   int i = -1, j = -1;    // i: local free atom; j: partner atom, -1 for a wall
   ContactKind kind = ContactKind::Pair;
   bool touching = false;    // held at the start of the step: starts active
-  bool if_held = false;     // becomes active only for an atom held by another contact
+  // A touching electrode contact whose gap is above hmin (one that a step released, its atom
+  // pulled off by its network; or one not yet closed): it starts as a candidate (active only if
+  // the step closes it), not pulled back to hmin to be released again in every step.
+  bool lifted = false;
+  bool if_held = false;    // becomes active only for an atom held by another contact
   bool active = false;
   // Released once in this step's active-set loop: if the step then closes it again it stays
   // active (a contact at zero load whose multiplier's sign is round-off, as in a redundant

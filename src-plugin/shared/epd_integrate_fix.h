@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <mpi.h>
 #include <string>
 #include <vector>
@@ -61,6 +62,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     this->size_peratom_cols = 0;
     this->peratom_freq = 1;
     this->restart_peratom = 1;
+    this->restart_global = 1;
     this->comm_forward = 6;
     this->nevery = 1;
 
@@ -206,6 +208,21 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
   }
   int size_restart(int) override { return NPERATOM + 1; }
   int maxsize_restart() override { return NPERATOM + 1; }
+  // global state of the run: the step cap after a retaken step
+  void write_restart(FILE *fp) override
+  {
+    if (this->comm->me != 0) return;
+    const double list[1] = {core.retake_step_cap()};
+    const int size = (int) sizeof(list);
+    std::fwrite(&size, sizeof(int), 1, fp);
+    std::fwrite(list, sizeof(double), 1, fp);
+  }
+  void restart(char *buf) override
+  {
+    double cap;
+    std::memcpy(&cap, buf, sizeof(double));
+    core.restore_retake_step_cap(cap);
+  }
 
  protected:
   // Ghost communication of the core's arrays (the host's overrides call these): the owners' rows
