@@ -6,9 +6,9 @@
   or the electrode (f_integ[11]), no overlap, and the deposit is denser than with freeze (the
   particles roll into the hollows); the same with friction 0.3;
 * in.dense_2k reduced to 216 spheres at 10 % solids (250 times the paper's concentration),
-  deposit freeze: full deposition, no overlap; deposit contact: every particle deposited within
-  7,000 steps (the direct solve of the deposit's contact network), no overlap, speeds bounded;
-  deposit contact friction 0.3: full deposition at rest;
+  deposit freeze: full deposition, no overlap; deposit contact, frictionless and with friction
+  0.3: full deposition at rest (the direct solve of the deposit's contact network), every
+  particle held, no overlap; restructuring packs denser than freeze, friction looser;
 * the paper scene's deposition times converge: xfrac 0.01 (the deck's default) within 1e-3 of
   xfrac 0.001.
 """
@@ -113,57 +113,83 @@ def test_paper_scene_friction_rests(workdir):
     assert "Fix halt condition" in res.output
 
 
-def test_dense_scene_freeze(workdir):
-    """in.dense_2k reduced to 6 x 6 x 6 = 216 spheres (R 2-6 um) at 10 % solids, deposit
-    freeze: full deposition, no overlap, every particle frozen (v = 0)."""
-    run("dense_2k", workdir, nx=6, ny=6, nz=6, nthermo=100000)
-    frame, P = final_state(workdir / "dump.dense_2k.final")
-    a = 14.6e-6
-    check_deposit(workdir, frame, P, "deposition.dense.log", (None, 6 * a, 6 * a))
-    assert np.all(np.c_[frame["vx"], frame["vy"], frame["vz"]] == 0.0)
+DENSE_CELL = 14.6e-6    # lattice spacing of in.dense_2k; the 216-sphere box is 6 cells wide
+V_INF = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3    # Eq 3 with the deck's parameters
 
 
-def test_dense_scene_contact_deposits(workdir):
-    """The same 216 spheres with deposit contact: every one deposited (f_integ = 216) by step
-    7,000 (measured: step 6,250, t = 1,217 s), where the deposit is one network of ~600 held
-    contacts (the direct solve; MINRES took 17x the CPU time to get there), none overlapping, and none faster than a few v_inf (they
-    slide and roll over the deposit under the field; the rest phase is not part of the test)."""
-    res = run("dense_2k", workdir, nx=6, ny=6, nz=6, deposit="contact", maxsteps=7000,
-              nthermo=100)
-    th = res.thermo()
-    assert th["f_integ"][-1] == 216, th["f_integ"][-1]
-    assert th["f_integ[8]"].max() >= 400, "too few contacts: not a contact network"
-    frame, P = final_state(workdir / "dump.dense_2k.final")
-    a = 14.6e-6
-    check_deposit(workdir, frame, P, "deposition.dense.log", (None, 6 * a, 6 * a))
-    vinf = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3
-    speed = np.linalg.norm(np.c_[frame["vx"], frame["vy"], frame["vz"]], axis=1)
-    assert speed.max() < 5.0 * vinf, speed.max() / vinf
+@pytest.fixture(scope="module")
+def dense_scene(tmp_path_factory):
+    """in.dense_2k reduced to 6 x 6 x 6 = 216 spheres (R 2-6 um) at 10 % solids (250 times the
+    paper's concentration), run to its end (fix halt: every particle deposited and at rest) in
+    one mode: freeze, contact or friction (contact with friction 0.3); each run once per module.
+    Returns its workdir, the run, the final frame and the centres."""
+    runs = {}
+
+    def get(mode):
+        if mode not in runs:
+            wd = tmp_path_factory.mktemp(f"dense_{mode}")
+            options = {"deposit": "freeze" if mode == "freeze" else "contact",
+                       "friction": 0.3 if mode == "friction" else 0.0}
+            res = run("dense_2k", wd, nx=6, ny=6, nz=6, maxsteps=30000, nthermo=100, **options)
+            assert "Fix halt condition" in res.output    # f_integ[11] = 216
+            frame, P = final_state(wd / "dump.dense_2k.final")
+            side = 6 * DENSE_CELL
+            check_deposit(wd, frame, P, "deposition.dense.log", (None, side, side))
+            runs[mode] = (res, frame, P)
+        return runs[mode]
+
+    return get
 
 
-def test_dense_scene_friction_rests(workdir):
-    """The same 216 spheres with deposit contact friction 0.3: full deposition at rest (fix halt
-    on f_integ[11] = 216; measured: step 1,404, 8 s). The friction load includes the adhesion
-    (1e7 field forces), so a particle sticks where it lands: every one is at the held gap from the
-    deposit or the electrode, none overlaps, and none moves faster than the rest criterion
-    (1e-3 of v_inf)."""
-    res = run("dense_2k", workdir, nx=6, ny=6, nz=6, deposit="contact", friction=0.3,
-              maxsteps=20000, nthermo=100)
-    assert "Fix halt condition" in res.output    # f_integ[11] = 216
-    frame, P = final_state(workdir / "dump.dense_2k.final")
-    a = 14.6e-6
-    check_deposit(workdir, frame, P, "deposition.dense.log", (None, 6 * a, 6 * a))
-    # every particle at the held gap (<= 1.5 hmin) from the electrode or another particle
-    R = frame["radius"]
+def dense_packing(frame, P):
+    return packing_fraction(P, frame["radius"], (6 * DENSE_CELL) ** 2)
+
+
+def assert_held_at_rest(frame, P):
+    """Every particle at the held gap (<= 1.5 hmin) from the electrode or another particle (the
+    minimum image in y, z), and none faster than the rest criterion, 1e-3 of v_inf."""
+    R, side = frame["radius"], 6 * DENSE_CELL
     d = P[:, None, :] - P[None, :, :]
-    d[..., 1:] -= 6 * a * np.round(d[..., 1:] / (6 * a))
+    d[..., 1:] -= side * np.round(d[..., 1:] / side)
     gaps = np.linalg.norm(d, axis=2) - (R[:, None] + R[None, :])
     np.fill_diagonal(gaps, np.inf)
     nearest = np.minimum(gaps.min(axis=1), P[:, 0] - R)
     assert nearest.max() <= 1.5 * HMIN * (1 + 1e-6), nearest.max()
-    vinf = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3
     speed = np.linalg.norm(np.c_[frame["vx"], frame["vy"], frame["vz"]], axis=1)
-    assert speed.max() < 1e-3 * vinf, speed.max() / vinf
+    assert speed.max() < 1e-3 * V_INF, speed.max() / V_INF
+
+
+def test_dense_scene_freeze(dense_scene):
+    """Deposit freeze: full deposition, no overlap, every particle frozen (v = 0)."""
+    _, frame, P = dense_scene("freeze")
+    assert np.all(np.c_[frame["vx"], frame["vy"], frame["vz"]] == 0.0)
+
+
+def test_dense_scene_contact_rests_denser(dense_scene):
+    """Deposit contact: full deposition and rest (measured: all 216 deposited by step 6,250,
+    t = 1,217 s, all at rest at step 11,248, t = 3.6e3 s, 54 s CPU), where the deposit is one
+    network of ~640 held contacts that restructures under the field (the direct solve; MINRES
+    took 17x the CPU time to deposit it). Every particle held, none overlapping, at rest, and
+    the deposit denser than with freeze. Before a touching electrode contact whose gap had
+    opened started a step as a candidate, the rest phase was never reached (none of the 216 at
+    rest at t = 5,460 s, 28,400 steps): such a contact (12 of them in the deposit at t = 1.1e3 s)
+    was pulled back to hmin and released again in every step."""
+    res, frame, P = dense_scene("contact")
+    assert res.thermo()["f_integ[8]"][-1] >= 400, "too few contacts: not a contact network"
+    assert_held_at_rest(frame, P)
+    _, f_freeze, P_freeze = dense_scene("freeze")
+    assert dense_packing(frame, P) > dense_packing(f_freeze, P_freeze)
+
+
+def test_dense_scene_friction_rests(dense_scene):
+    """Deposit contact friction 0.3: full deposition at rest (measured: step 1,404, 8 s). The
+    friction load includes the adhesion (1e7 field forces), so a particle sticks where it
+    lands (hit-and-stick): every one held, none overlapping, at rest, and the deposit looser
+    than the frictionless one, which restructures."""
+    _, frame, P = dense_scene("friction")
+    assert_held_at_rest(frame, P)
+    _, f_contact, P_contact = dense_scene("contact")
+    assert dense_packing(frame, P) < dense_packing(f_contact, P_contact)
 
 
 def test_paper_scene_converges_in_xfrac(workdir):
