@@ -12,6 +12,8 @@ each tested where it acts, with unequal radii so that a wrong weighting cannot h
 * a capture between two free particles conserves the Stokes-weighted centre (overdamped:
   internal forces only) and ends held at hmin, at rest;
 * a cluster split across two MPI ranks moves as on one rank;
+* an electrode contact touching but open (above hmin) starts a step as a candidate: a doublet
+  pulled off the electrode takes one solve per step, one pressed on is caught at hmin;
 * after the captures of a scene with no field every particle comes to rest (no self-propulsion)
   and the step grows to dtmax.
 """
@@ -211,6 +213,45 @@ def test_cluster_split_across_two_ranks(tmp_path):
     np.testing.assert_allclose(positions(a), positions(b), rtol=0, atol=1e-8 * travelled)
     vs = abs(float(v_inf_vec((100.0, 0.0, 0.0), zeta=-1e-3)[0]))
     np.testing.assert_allclose(velocities(a), velocities(b), rtol=0, atol=1e-8 * vs)
+
+
+@pytest.mark.parametrize("zeta", [1e-3, -1e-3], ids=["pulled-off", "pressed-on"])
+def test_opened_electrode_contact_starts_as_candidate(zeta, tmp_path):
+    """A held doublet of unequal spheres (R 3 and 5 um, line of centres 60 degrees above the
+    electrode plane) whose small sphere starts at 1.2 hmin from the electrode: within touching
+    (1.5 hmin), above the held gap. Its electrode contact starts as a candidate. Pulled off by
+    the field (zeta > 0) it stays open: one solve per step (f_int[9] = 1, where pulling it back
+    to hmin and releasing it would take two) and the doublet lifts off together. Pressed on
+    (zeta < 0) it closes under the electrode lubrication until a step would take it below
+    hmin: that step's second sweep holds it at hmin, and from then on it starts held (one
+    sweep per step while nothing else changes)."""
+    R = np.array([3e-6, 5e-6])
+    link = R.sum() + HMIN
+    up = math.radians(60.0)
+    X = np.array([[R[0] + 1.2 * HMIN, 0.0, 0.0],
+                  [R[0] + 1.2 * HMIN + link * math.sin(up), link * math.cos(up), 0.0]])
+    res, frames = run_cluster(tmp_path, R, X, zeta=zeta, nsteps=20, every=1, boundary="f p p",
+                              walls="wall xlo 0.0", adapt="adapt 0.05 1e-12 1.0")
+    th = res.thermo()
+    sweeps = th["f_int[9]"][1:]
+    gaps = np.array([f["x"][0] - R[0] for f in frames[1:]])
+    # (held: never below hmin; a doublet turning as it lifts off errs by the square of the
+    # difference of the two passes, up to 6 % of hmin here, put back at the next step)
+    held = np.array([pair_gaps(f, R)[0] for f in frames])
+    assert np.all((held >= HMIN * (1 - 1e-9)) & (held <= 1.1 * HMIN)), held / HMIN
+    if zeta > 0:
+        assert np.all(sweeps == 1), sweeps
+        assert np.all(np.diff(np.r_[1.2 * HMIN, gaps]) > 0.0), gaps / HMIN
+        assert np.all(velocities(frames[-1])[:, 0] > 0.0)
+    else:
+        # it closes under the electrode lubrication until a step would take it below hmin
+        caught = int(np.argmax(gaps <= HMIN * (1 + 1e-9)))
+        assert caught > 0, gaps / HMIN
+        assert np.all(np.diff(np.r_[1.2 * HMIN, gaps[:caught + 1]]) < 0.0), gaps / HMIN
+        assert np.all(sweeps[:caught] == 1) and sweeps[caught] == 2, sweeps
+        np.testing.assert_allclose(gaps[caught:], HMIN, rtol=1e-9)
+        assert np.all(sweeps[caught + 1:] == 1), sweeps
+        assert velocities(frames[-1])[0, 0] == pytest.approx(0.0, abs=1e-9 * 6.9e-8)
 
 
 def test_no_self_propulsion_in_a_collapsing_scene(tmp_path):
