@@ -98,8 +98,10 @@ struct DirectSystem {
   std::vector<double> mine, atoms, couplings, rows;    // gathered records
   std::vector<double> ids;                             // sorted IDs of the system atoms
   std::vector<int> atom_order, coupling_order, row_order;
-  std::vector<RowKey> row_keys;    // sorted
-  std::vector<int> slots;          // per active row of this rank: its unknown
+  std::vector<RowKey> row_keys;     // sorted
+  std::vector<int> slots;           // per active row of this rank: its unknown
+  std::vector<int> row_position;    // per gathered row record: its place in the sorted order
+  int first_row = 0;                // this rank's first row record
   std::vector<Eigen::Triplet<double>> entries;
   Eigen::SparseMatrix<double> lower, full;    // the regularised matrix: lower triangle; all (LU)
   PatternFactor factors[kKeptPatterns];
@@ -150,17 +152,18 @@ double StepSolver::direct_memory_usage() const
 }
 
 // Gathers this rank's records of one kind (`count` records of `width`) into `all`, sorted by
-// `less` into `order`.
+// `less` into `order`; returns the index of this rank's first record in `all`.
 template <class Less>
-static void gather_sorted(SolverHost &host, std::vector<double> &mine, std::vector<double> &all,
-                          int width, std::vector<int> &order, Less less)
+static int gather_sorted(SolverHost &host, std::vector<double> &mine, std::vector<double> &all,
+                         int width, std::vector<int> &order, Less less)
 {
-  host.gather(mine, all);
+  const int first = (int) (host.gather(mine, all) / width);
   const int count = (int) (all.size() / width);
   order.resize(count);
   for (int k = 0; k < count; k++) order[k] = k;
   std::sort(order.begin(), order.end(),
             [&](int a, int b) { return less(&all[(size_t) a * width], &all[(size_t) b * width]); });
+  return first;
 }
 
 bool StepSolver::direct(SolverHost &host)
@@ -241,9 +244,12 @@ void StepSolver::gather_direct(SolverHost &host)
     s.mine.insert(s.mine.end(), rec, rec + RowRecord::kWidth);
   }
   const int rw = RowRecord::kWidth;
-  gather_sorted(host, s.mine, s.rows, rw, s.row_order,
-                [](const double *a, const double *b) { return row_key(a) < row_key(b); });
+  s.first_row =
+      gather_sorted(host, s.mine, s.rows, rw, s.row_order,
+                    [](const double *a, const double *b) { return row_key(a) < row_key(b); });
   s.nrows = (int) s.row_order.size();
+  s.row_position.resize(s.nrows);
+  for (int r = 0; r < s.nrows; r++) s.row_position[s.row_order[r]] = r;
   s.row_keys.resize(s.nrows);
   for (int r = 0; r < s.nrows; r++) s.row_keys[r] = row_key(&s.rows[(size_t) s.row_order[r] * rw]);
 }
@@ -390,14 +396,18 @@ bool StepSolver::scatter_direct(SolverHost &host)
   const int ncontacts = (int) contacts.size(), nv = 3 * s.natoms;
   s.slots.clear();
   double missing = 0.0;
+  int own = s.first_row;    // this rank's rows, in the order gather_direct() wrote them
   for (int k : active_) {
     const Contact &c = contacts[contact_of(k)];
+    if (!c.mirror) {
+      s.slots.push_back(nv + s.row_position[own++]);
+      continue;
+    }
+    // a mirror (always a pair): its twin's row, by the reversed IDs and the negated direction
     const int row = (k < ncontacts) ? 0 : 1 + (k - ncontacts) % 2;
     const double *dir = (row == 0) ? c.n : c.t[row - 1];
-    const double sign = c.mirror ? -1.0 : 1.0;
-    const double partner = c.kind == ContactKind::Wall ? 0.0 : (double) tag[c.j];
-    const RowKey key(c.mirror ? partner : (double) tag[c.i], c.mirror ? (double) tag[c.i] : partner,
-                     kind_code(c.kind), (double) row, sign * dir[0], sign * dir[1], sign * dir[2]);
+    const RowKey key((double) tag[c.j], (double) tag[c.i], kind_code(c.kind), (double) row, -dir[0],
+                     -dir[1], -dir[2]);
     auto it = std::lower_bound(s.row_keys.begin(), s.row_keys.end(), key);
     const bool found = it != s.row_keys.end() && *it == key;
     s.slots.push_back(found ? nv + (int) (it - s.row_keys.begin()) : -1);

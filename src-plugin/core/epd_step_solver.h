@@ -52,8 +52,13 @@ class SolverHost {
   virtual void forward(double *values, int width) = 0;               // owners' values to ghosts
   virtual void sum(double *values, int count) = 0;                   // in place, over all ranks
   virtual void sum_integers(std::int64_t *values, int count) = 0;    // in place, exact
-  // Every rank's `mine` concatenated in rank order, on every rank (one rank: a copy).
-  virtual void gather(const std::vector<double> &mine, std::vector<double> &all) { all = mine; }
+  // Every rank's `mine` concatenated in rank order, on every rank (one rank: a copy); returns
+  // where this rank's part starts in `all`.
+  virtual size_t gather(const std::vector<double> &mine, std::vector<double> &all)
+  {
+    all = mine;
+    return 0;
+  }
 };
 
 // How the KKT system of a sweep is solved: preconditioned MINRES (iterative, distributed), or

@@ -276,12 +276,12 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
       if (fix->comm->nprocs > 1)
         MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_INT64_T, MPI_SUM, fix->world);
     }
-    void gather(const std::vector<double> &mine, std::vector<double> &all) override
+    size_t gather(const std::vector<double> &mine, std::vector<double> &all) override
     {
       const int nprocs = fix->comm->nprocs;
       if (nprocs == 1) {
         all = mine;
-        return;
+        return 0;
       }
       counts.resize(nprocs);
       offsets.resize(nprocs);
@@ -292,6 +292,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
       all.resize(total);
       MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), offsets.data(),
                      MPI_DOUBLE, fix->world);
+      return (size_t) offsets[fix->comm->me];
     }
     void min(double *values, int count) override { reduce(values, count, MPI_MIN); }
     void max(double *values, int count) override { reduce(values, count, MPI_MAX); }
