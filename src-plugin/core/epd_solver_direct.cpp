@@ -1,9 +1,10 @@
 // The direct solve of epd::StepSolver: the KKT system of a sweep (system atoms and active contact
 // rows) gathered on every rank in one order fixed by the atom IDs, factorised by a sparse LDL^T
-// (Eigen; a pivoting LU as the fallback) and refined against the operator itself. Every rank solves the same matrix, so the
-// result has the same bits on any decomposition; no Krylov iteration depends on how the network
-// is conditioned (a deposit's Delassus operator is a weighted graph Laplacian: MINRES with a
-// diagonal preconditioner needs thousands of iterations on it).
+// (Eigen; a pivoting LU as the fallback) and refined against the operator itself. Every rank
+// solves the same matrix, so the result has the same bits on any decomposition; no Krylov
+// iteration depends on how the network is conditioned (a deposit's Delassus operator is a
+// weighted graph Laplacian: MINRES with a diagonal preconditioner needs thousands of iterations
+// on it).
 
 #include "epd_step_solver.h"
 
