@@ -39,6 +39,7 @@ set(EPD_ALGORITHM_SOURCES
   src-plugin/core/epd_advance.cpp
   src-plugin/core/epd_events.cpp
   src-plugin/core/epd_group_substeps.cpp
+  src-plugin/core/epd_sleep.cpp
   src-plugin/core/epd_step_solver.cpp
   src-plugin/core/epd_solver_krylov.cpp
   src-plugin/core/epd_solver_direct.cpp)

@@ -121,7 +121,8 @@ V_INF = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3    # Eq 3 with the deck's para
 def dense_scene(tmp_path_factory):
     """in.dense_2k reduced to 6 x 6 x 6 = 216 spheres (R 2-6 um) at 10 % solids (250 times the
     paper's concentration), run to its end (fix halt: every particle deposited and at rest) in
-    one mode: freeze, contact or friction (contact with friction 0.3); each run once per module.
+    one mode: freeze, contact, friction (contact with friction 0.3) or friction_sleep (and sleep
+    20); each run once per module.
     Returns its workdir, the run, the final frame and the centres."""
     runs = {}
 
@@ -129,7 +130,8 @@ def dense_scene(tmp_path_factory):
         if mode not in runs:
             wd = tmp_path_factory.mktemp(f"dense_{mode}")
             options = {"deposit": "freeze" if mode == "freeze" else "contact",
-                       "friction": 0.3 if mode == "friction" else 0.0}
+                       "friction": 0.3 if mode.startswith("friction") else 0.0,
+                       "sleep": 20 if mode.endswith("sleep") else 0}
             res = run("dense_2k", wd, nx=6, ny=6, nz=6, maxsteps=30000, nthermo=100, **options)
             assert "Fix halt condition" in res.output    # f_integ[11] = 216
             frame, P = final_state(wd / "dump.dense_2k.final")
@@ -190,6 +192,22 @@ def test_dense_scene_friction_rests(dense_scene):
     assert_held_at_rest(frame, P)
     _, f_contact, P_contact = dense_scene("contact")
     assert dense_packing(frame, P) < dense_packing(f_contact, P_contact)
+
+
+def test_dense_scene_friction_sleeps(dense_scene):
+    """Friction 0.3 with sleep 20: the particles stick where they land and sleep (out of the
+    solve) until a moving particle comes within reach. Full deposition at rest, every particle
+    held, none overlapping, most of them asleep at the end (measured: 197 of 216 at step 1,400,
+    with 21 active contacts against 215 without sleep; at rest at step 1,431 in 3.7 s against
+    1,404 steps in 4.1 s), and the same deposit as without sleep: the packing fraction to 1 %
+    (measured: 0.1429 both)."""
+    res, frame, P = dense_scene("friction_sleep")
+    assert_held_at_rest(frame, P)
+    th = res.thermo()
+    assert th["f_integ[13]"][-1] >= 0.8 * len(P)
+    res_awake, f_awake, P_awake = dense_scene("friction")
+    assert th["f_integ[8]"][-1] < 0.5 * res_awake.thermo()["f_integ[8]"][-1]
+    assert dense_packing(frame, P) == pytest.approx(dense_packing(f_awake, P_awake), rel=1e-2)
 
 
 def test_paper_scene_converges_in_xfrac(workdir):

@@ -101,10 +101,19 @@ void Integrator::set_states()
   for (int i = 0; i < scene.nlocal; i++) {
     unsigned char state = (scene.mask[i] & scene.groupbit) ? 0 : STATE_PRESCRIBED;
     if (state == 0 && rec.deposit_time[i] >= 0.0 && settings.freeze) state = STATE_FROZEN;
+    if (state == 0 && settings.sleeping() &&
+        settings.asleep(rec.deposit_time[i], rec.rest_steps[i]))
+      state = STATE_FROZEN | STATE_ASLEEP;
     if (rec.deposit_time[i] >= 0.0) state |= STATE_DEPOSITED;
     status[i] = state;
   }
   host->forward_flags(status.data());
+  // An atom asleep is at rest: its ghosts too, also in the step it falls asleep (their velocities
+  // came before), as the contacts and the drag of their partners read them.
+  if (!settings.sleeping()) return;
+  for (int i = scene.nlocal; i < scene.nlocal + scene.nghost; i++)
+    if (is_asleep(status[i]))
+      for (int d = 0; d < 3; d++) scene.v[i][d] = 0.0;
 }
 
 // Whether a pair at the gap `reach` is within reach of an interaction or of the step control.

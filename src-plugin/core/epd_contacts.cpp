@@ -10,12 +10,13 @@ namespace epd {
 
 /* ----------------------------------------------------------------------------------------------
    Whether free atom i can hold a contact with atom j: with deposit freeze a free atom meeting
-   a deposited (frozen) one deposits instead; with deposit contact every partner holds.
+   a deposited (frozen) one deposits instead; with deposit contact every partner holds, an
+   asleep one as a fixed partner.
 ------------------------------------------------------------------------------------------------- */
 
 bool Integrator::contact_partner(int /*i*/, int j) const
 {
-  if (is_prescribed(status[j])) return true;
+  if (is_prescribed(status[j]) || is_asleep(status[j])) return true;
   if (!is_free(status[j])) return false;
   return !settings.freeze || !is_deposited(status[j]);
 }

@@ -8,10 +8,11 @@
      choose_step()     the adaptive step (a collective); the host applies it
      advance()         the two-pass step: new v and x, the step's deposition events
      remember_step()   the step history of the stiffness estimate
+   and, at the end of every step before assemble_start(), update_sleep().
    The files: epd_assembly.cpp (pairs, resistances), epd_contacts.cpp (contact constraints,
    captures), epd_step_control.cpp (step limits), epd_advance.cpp (the two-pass step, the solve,
    Brownian forces), epd_events.cpp (deposition events, lone sub-steps), epd_group_substeps.cpp
-   (sub-steps of small isolated groups). */
+   (sub-steps of small isolated groups), epd_sleep.cpp (deposited atoms at rest taken out). */
 
 #ifndef EPD_INTEGRATE_H
 #define EPD_INTEGRATE_H
@@ -83,6 +84,9 @@ class Integrator {
   void restore_retake_step_cap(double cap) { retake_cap = cap; }
   // After assemble_start() at the end of a step: the step history of the next stiffness estimate.
   void remember_step();
+  // At the end of a step, before assemble_start(), with the ghosts' positions and velocities of
+  // the step's end: who sleeps (IntegrateSettings::sleep_steps; epd_sleep.cpp).
+  void update_sleep();
 
   // diagnostics
   int cg_iterations() const { return last_cg_iterations; }

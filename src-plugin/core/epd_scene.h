@@ -21,8 +21,14 @@
 namespace epd {
 
 // Per-atom state of a step: how its velocity is known (free: integrated here; frozen: deposited
-// and fixed; prescribed: outside the group, its own v) and whether it has deposited.
-enum AtomState : unsigned char { STATE_FROZEN = 1, STATE_PRESCRIBED = 2, STATE_DEPOSITED = 4 };
+// and fixed; prescribed: outside the group, its own v), whether it has deposited, and whether it
+// is frozen because it sleeps (deposit contact with sleep: at rest, fixed until disturbed).
+enum AtomState : unsigned char {
+  STATE_FROZEN = 1,
+  STATE_PRESCRIBED = 2,
+  STATE_DEPOSITED = 4,
+  STATE_ASLEEP = 8
+};
 inline bool is_free(unsigned char s)
 {
   return !(s & (STATE_FROZEN | STATE_PRESCRIBED));
@@ -38,6 +44,10 @@ inline bool is_prescribed(unsigned char s)
 inline bool is_deposited(unsigned char s)
 {
   return s & STATE_DEPOSITED;
+}
+inline bool is_asleep(unsigned char s)
+{
+  return s & STATE_ASLEEP;
 }
 
 // A half or full neighbour list of the local atoms (LAMMPS NeighList layout); entries may carry
@@ -132,6 +142,7 @@ struct AtomRecords {
   double *deposit_time = nullptr;    // -1 until deposited
   double *touched = nullptr;         // what it deposited on: atom ID > 0, -1 - face
   double **history = nullptr;        // StepHistory rows
+  double *rest_steps = nullptr;      // steps in a row at rest (sleep); >= sleep_steps: asleep
 };
 
 // The laws acting between two atom types.
@@ -189,9 +200,23 @@ struct IntegrateSettings {
   bool catch_captures = true;    // a capture ends within one step (see step_limit)
   double max_move = HUGE_VAL;    // largest displacement per step (m)
   double friction = 0.0;         // Coulomb friction coefficient of the contacts (deposit contact)
+  // Deposit contact: a deposited atom at rest (slower than rest_speed(), epd_physics.h)
+  // and undisturbed for this many steps in a row sleeps: it is fixed, out of the solve and of
+  // the step control, until an awake atom moving faster than that comes within reach of it.
+  // 0: never.
+  int sleep_steps = 0;
   // The same bits on any number of ranks: exact global sums in the solve (epd_exact_sum.h) and
   // the EPD pair styles' forces summed per atom in the order of the partners' positions.
   bool reproducible = false;
+
+  // Whether deposited atoms can sleep: deposit contact (with deposit freeze every deposited atom
+  // is fixed anyway) without Brownian motion (the noise never rests).
+  bool sleeping() const { return sleep_steps > 0 && !freeze && !(temperature > 0.0); }
+  // Whether an atom with these records sleeps.
+  bool asleep(double deposit_time, double rest_steps) const
+  {
+    return sleeping() && deposit_time >= 0.0 && rest_steps >= sleep_steps;
+  }
 };
 
 // The host's communication: ghost exchange of per-atom arrays (SolverHost), reductions over all

@@ -107,6 +107,11 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
         fail(text(style, " substep_group must be an integer from 1 to 1000000, got ",
                   arg[iarg + 1]));
       set.group_size = (int) n;
+    } else if (strcmp(key, "sleep") == 0) {
+      const double n = number(key, iarg + 1);
+      if (!(n >= 0.0) || n != std::floor(n) || n > 1e9)
+        fail(text(style, " sleep must be an integer from 0 to 1000000000, got ", arg[iarg + 1]));
+      set.sleep_steps = (int) n;
     } else if (strcmp(key, "capture") == 0) {
       set.catch_captures = either(key, iarg + 1, "catch", "resolve");
     } else if (strcmp(key, "solver") == 0) {
@@ -134,6 +139,10 @@ void parse_integrate_args(LMP *lmp, int narg, char **arg, epd::IntegrateSettings
   // friction 0, none, is accepted with either mode).
   if (set.friction > 0.0 && set.freeze)
     fail(text(style, " friction > 0 requires deposit contact (deposit freeze fixes particles)"));
+  // Brownian particles never rest (with deposit freeze, sleep has nothing to do: every deposited
+  // particle is fixed).
+  if (set.sleep_steps > 0 && set.temperature > 0.0)
+    fail(text(style, " sleep > 0 requires temperature 0 (Brownian particles never rest)"));
 }
 
 // The deposition log: opened by rank 0 (appending), its header, and one line per event.

@@ -45,7 +45,8 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
   using Field = typename Styles::Field;
   using NeighList = typename Styles::NeighList;
   static constexpr int NPREV = epd::StepHistory::size;
-  static constexpr int NPERATOM = 2 + NPREV;    // deposition time, what it touched, history
+  // deposition time, what it touched, history, steps at rest
+  static constexpr int NPERATOM = 3 + NPREV;
   // Atom::add_callback's kinds on both hosts (LAMMPS's Atom::GROW, RESTART).
   static constexpr int GROW_CALLBACK = 0, RESTART_CALLBACK = 1;
 
@@ -55,7 +56,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     this->scalar_flag = 1;
     this->extscalar = 0;
     this->vector_flag = 1;
-    this->size_vector = 12;
+    this->size_vector = 13;
     this->extvector = 0;
     this->global_freq = 1;
     this->peratom_flag = 1;
@@ -91,6 +92,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     this->memory->destroy(deposit_time);
     this->memory->destroy(touched);
     this->memory->destroy(history);
+    this->memory->destroy(rest_steps);
   }
 
   int setmask() override
@@ -166,6 +168,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     this->memory->grow(deposit_time, nmax, "epd/integrate:deposit_time");
     this->memory->grow(touched, nmax, "epd/integrate:touched");
     this->memory->grow(history, nmax, NPREV, "epd/integrate:history");
+    this->memory->grow(rest_steps, nmax, "epd/integrate:rest_steps");
     this->vector_atom = deposit_time;
   }
   void copy_arrays(int i, int j, int) override
@@ -173,18 +176,21 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     deposit_time[j] = deposit_time[i];
     touched[j] = touched[i];
     for (int k = 0; k < NPREV; k++) history[j][k] = history[i][k];
+    rest_steps[j] = rest_steps[i];
   }
   void set_arrays(int i) override
   {
     deposit_time[i] = -1.0;
     touched[i] = 0.0;
     epd::StepHistory().pack(history[i]);
+    rest_steps[i] = 0.0;
   }
   int pack_exchange(int i, double *buf) override
   {
     buf[0] = deposit_time[i];
     buf[1] = touched[i];
     for (int k = 0; k < NPREV; k++) buf[2 + k] = history[i][k];
+    buf[2 + NPREV] = rest_steps[i];
     return NPERATOM;
   }
   int unpack_exchange(int nlocal, double *buf) override
@@ -192,6 +198,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     deposit_time[nlocal] = buf[0];
     touched[nlocal] = buf[1];
     for (int k = 0; k < NPREV; k++) history[nlocal][k] = buf[2 + k];
+    rest_steps[nlocal] = buf[2 + NPREV];
     return NPERATOM;
   }
   int pack_restart(int i, double *buf) override
@@ -204,7 +211,22 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     double **extra = this->atom->extra;
     int m = 0;
     for (int k = 0; k < nth; k++) m += static_cast<int>(extra[nlocal][m]);
-    unpack_exchange(nlocal, &extra[nlocal][m + 1]);
+    const int stored = static_cast<int>(extra[nlocal][m]) - 1;
+    if (stored == NPERATOM) {
+      unpack_exchange(nlocal, &extra[nlocal][m + 1]);
+    } else if (stored == NPERATOM - 1) {    // a release before sleep: no steps at rest
+      double row[NPERATOM];
+      std::memcpy(row, &extra[nlocal][m + 1], (NPERATOM - 1) * sizeof(double));
+      row[NPERATOM - 1] = 0.0;
+      unpack_exchange(nlocal, row);
+    } else {
+      // (error->one: a rank may hold no atom of the file)
+      this->error->one(__FILE__, __LINE__,
+                       text(kIntegrateStyle, ": the restart file holds ", stored,
+                            " values per atom, this release ", NPERATOM,
+                            " (written by another release)")
+                           .c_str());
+    }
   }
   int size_restart(int) override { return NPERATOM + 1; }
   int maxsize_restart() override { return NPERATOM + 1; }
@@ -247,6 +269,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
   double *deposit_time = nullptr;    // -1 until deposited (the per-atom vector output)
   double *touched = nullptr;         // what it deposited on: atom ID > 0, -1-face for an electrode
   double **history = nullptr;        // epd::StepHistory rows
+  double *rest_steps = nullptr;      // steps in a row at rest (sleep; >= sleep_steps: asleep)
 
   // What the core sees of the run (bind_laws(), at setup); atoms are rebound before each call.
   epd::ElectrodeField electrodes;
@@ -331,6 +354,7 @@ template <class HostFix, class Api, class Styles> class IntegrateFix : public Ho
     return record_deposition_events(this->world, events, log_fp);
   }
   double count_resting();
+  double count_asleep();
 };
 
 }    // namespace epd_host

@@ -40,7 +40,7 @@ template <class HostFix, class Api, class Styles> void IntegrateFix<HostFix, Api
   auto *domain = this->domain;
   for (int d = 0; d < 3; d++) scene.period[d] = domain->periodicity[d] ? domain->prd[d] : 0.0;
 
-  core.bind(scene, {deposit_time, touched, history}, electrodes, interactions, host);
+  core.bind(scene, {deposit_time, touched, history, rest_steps}, electrodes, interactions, host);
 }
 
 // The electrodes and the laws per type pair, which stay the same over a run: once at its setup
@@ -127,6 +127,7 @@ template <class HostFix, class Api, class Styles>
 void IntegrateFix<HostFix, Api, Styles>::end_of_step()
 {
   bind();
+  core.update_sleep();
   core.assemble_start();
   if (core.settings.adapt) apply_dt(core.choose_step(false));
   core.remember_step();
@@ -180,7 +181,7 @@ void IntegrateFix<HostFix, Api, Styles>::unpack_ghost_rows(int n, int first, con
 }
 
 /* ----------------------------------------------------------------------------------------------
-   output: f_ID = number deposited; f_ID[1..11] (see docs/fix_epd_integrate.rst)
+   output: f_ID = number deposited; f_ID[1..13] (see docs/fix_epd_integrate.rst)
 ------------------------------------------------------------------------------------------------- */
 
 template <class HostFix, class Api, class Styles>
@@ -194,25 +195,34 @@ double IntegrateFix<HostFix, Api, Styles>::compute_scalar()
   return global;
 }
 
-// Deposited atoms of the group at rest: slower than 1e-3 of their field-driven speed (Eq 3/4)
-// (with deposit freeze, every deposited atom).
+// Deposited atoms of the group at rest: slower than epd::rest_speed (1e-3 of their field-driven
+// speed, Eq 3/4; with deposit freeze, every deposited atom).
 template <class HostFix, class Api, class Styles>
 double IntegrateFix<HostFix, Api, Styles>::count_resting()
 {
   auto *atom = this->atom;
   const epd::FieldParameters &fp = field->field_parameters();
-  const double e =
-      sqrt(fp.efield[0] * fp.efield[0] + fp.efield[1] * fp.efield[1] + fp.efield[2] * fp.efield[2]);
   double **v = atom->v;
   double local = 0.0, global = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(atom->mask[i] & this->groupbit) || deposit_time[i] < 0.0) continue;
-    const double drift =
-        fabs(epd::mobility(atom->radius[i], fp.rel_permittivity, fp.zeta, fp.viscosity, fp.kappa)) *
-        e;
+    const double rest = epd::rest_speed(atom->radius[i], fp);
     const double speed2 = v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2];
-    if (speed2 <= 1e-6 * drift * drift) local += 1.0;
+    if (speed2 <= rest * rest) local += 1.0;
   }
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, this->world);
+  return global;
+}
+
+// Atoms of the group asleep (deposit contact with sleep): fixed until disturbed.
+template <class HostFix, class Api, class Styles>
+double IntegrateFix<HostFix, Api, Styles>::count_asleep()
+{
+  auto *atom = this->atom;
+  double local = 0.0, global = 0.0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if ((atom->mask[i] & this->groupbit) && core.settings.asleep(deposit_time[i], rest_steps[i]))
+      local += 1.0;
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, this->world);
   return global;
 }
@@ -243,6 +253,8 @@ double IntegrateFix<HostFix, Api, Styles>::compute_vector(int n)
       return core.substeps();
     case 10:
       return count_resting();
+    case 12:
+      return count_asleep();
     default:
       return (double) core.retakes();
   }
