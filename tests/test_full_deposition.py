@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from lammps_runner import read_dump, run_lammps
-from test_decks import deck_text, read_deposition_log
+from test_decks import V_INF as PAPER_V_INF, deck_text, read_deposition_log
 
 HMIN = 4e-10
 
@@ -114,7 +114,7 @@ def test_paper_scene_friction_rests(workdir):
 
 
 DENSE_CELL = 14.6e-6    # lattice spacing of in.dense_2k; the 216-sphere box is 6 cells wide
-V_INF = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3    # Eq 3 with the deck's parameters
+V_INF = abs(PAPER_V_INF)    # Eq 3 with the decks' parameters (m/s)
 
 
 @pytest.fixture(scope="module")

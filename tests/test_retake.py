@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from lammps_runner import read_dump, run_lammps
-from test_decks import deck_text
+from test_decks import V_INF as PAPER_V_INF, deck_text
 
 FIXTURE = Path(__file__).resolve().parent / "data" / "paper_seed13_contact_step44500.restart"
-V_INF = 8.8541878128e-12 * 78 * 1e-3 * 100 / 1e-3        # Eq 3 with the deck's parameters
+V_INF = abs(PAPER_V_INF)    # Eq 3 with the decks' parameters (m/s)
 
 
 def resumed_paper_deck() -> str:

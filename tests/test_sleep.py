@@ -20,7 +20,6 @@ HMIN = HMIN_DEFAULT
 R = np.array([5e-6, 3e-6])
 X = np.array([[R[0] + HMIN, -2e-6, 0.0], [30e-6, 4e-6, 0.0]])    # B 6 um off A's axis
 BOX = ((0.0, 100e-6), (-50e-6, 50e-6), (-50e-6, 50e-6))
-V_INF = 6.9e-8    # m/s, the field-driven speed of the paper's field (Eq 7)
 SLEEP = 5
 
 

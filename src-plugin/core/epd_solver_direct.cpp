@@ -99,7 +99,6 @@ struct DirectSystem {
   std::vector<double> mine, atoms, couplings, rows;    // gathered records
   std::vector<double> ids;                             // sorted IDs of the system atoms
   std::vector<int> atom_order, coupling_order, row_order;
-  std::vector<RowKey> row_keys;     // sorted
   std::vector<int> slots;           // per active row of this rank: its unknown
   std::vector<int> row_position;    // per gathered row record: its place in the sorted order
   int first_row = 0;                // this rank's first row record
@@ -114,6 +113,11 @@ struct DirectSystem {
   std::vector<double> gains;    // per atom: W (xx yy zz xy xz yz), the norm's weights
   int natoms = 0, nrows = 0;
 
+  // The key of the row in place r of the sorted order.
+  RowKey row_key_of(int r) const
+  {
+    return row_key(&rows[(size_t) row_order[r] * RowRecord::kWidth]);
+  }
   int index_of(double id) const
   {
     auto it = std::lower_bound(ids.begin(), ids.end(), id);
@@ -130,8 +134,7 @@ struct DirectSystem {
     bytes += (double) (atom_order.capacity() + coupling_order.capacity() + row_order.capacity() +
                        slots.capacity()) *
              sizeof(int);
-    bytes += (double) row_keys.capacity() * sizeof(RowKey) +
-             (double) entries.capacity() * sizeof(Eigen::Triplet<double>);
+    bytes += (double) entries.capacity() * sizeof(Eigen::Triplet<double>);
     bytes += (double) (lower.nonZeros() + full.nonZeros()) * (sizeof(double) + sizeof(int));
     for (const PatternFactor &f : factors) {
       bytes += (double) (f.outer.capacity() + f.inner.capacity()) * sizeof(int);
@@ -251,8 +254,6 @@ void StepSolver::gather_direct(SolverHost &host)
   s.nrows = (int) s.row_order.size();
   s.row_position.resize(s.nrows);
   for (int r = 0; r < s.nrows; r++) s.row_position[s.row_order[r]] = r;
-  s.row_keys.resize(s.nrows);
-  for (int r = 0; r < s.nrows; r++) s.row_keys[r] = row_key(&s.rows[(size_t) s.row_order[r] * rw]);
 }
 
 // The lower triangle of the matrix [K -J^T; -J -delta] from the records (K: W^-1 on the diagonal
@@ -261,9 +262,10 @@ void StepSolver::gather_direct(SolverHost &host)
 // 1 / J W J^T). False if a row or partner cannot be placed.
 bool DirectSystem::assemble()
 {
-  // (two rows of one key could not be told apart)
-  if (std::adjacent_find(row_keys.begin(), row_keys.end()) != row_keys.end()) return false;
   const int aw = AtomRecord::kWidth, cw = CouplingRecord::kWidth, rw = RowRecord::kWidth;
+  // (two rows of one key could not be told apart)
+  for (int r = 1; r < nrows; r++)
+    if (row_key_of(r - 1) == row_key_of(r)) return false;
   const int nv = 3 * natoms, n = nv + nrows;
   entries.clear();
   rhs.resize(n);
@@ -409,9 +411,13 @@ bool StepSolver::scatter_direct(SolverHost &host)
     const double *dir = (row == 0) ? c.n : c.t[row - 1];
     const RowKey key((double) tag[c.j], (double) tag[c.i], kind_code(c.kind), (double) row, -dir[0],
                      -dir[1], -dir[2]);
-    auto it = std::lower_bound(s.row_keys.begin(), s.row_keys.end(), key);
-    const bool found = it != s.row_keys.end() && *it == key;
-    s.slots.push_back(found ? nv + (int) (it - s.row_keys.begin()) : -1);
+    auto it = std::lower_bound(s.row_order.begin(), s.row_order.end(), key,
+                               [&](int rec, const RowKey &k) {
+                                 return row_key(&s.rows[(size_t) rec * RowRecord::kWidth]) < k;
+                               });
+    const bool found =
+        it != s.row_order.end() && row_key(&s.rows[(size_t) *it * RowRecord::kWidth]) == key;
+    s.slots.push_back(found ? nv + (int) (it - s.row_order.begin()) : -1);
     missing += found ? 0.0 : 1.0;
   }
   host.sum(&missing, 1);
