@@ -197,10 +197,10 @@ def test_dense_scene_friction_rests(dense_scene):
 def test_dense_scene_friction_sleeps(dense_scene):
     """Friction 0.3 with sleep 20: the particles stick where they land and sleep (out of the
     solve) until a moving particle comes within reach. Full deposition at rest, every particle
-    held, none overlapping, most of them asleep at the end (measured: 197 of 216 at step 1,400,
-    with 21 active contacts against 215 without sleep; at rest at step 1,431 in 3.7 s against
-    1,404 steps in 4.1 s), and the same deposit as without sleep: the packing fraction to 1 %
-    (measured: 0.1429 both)."""
+    held, none overlapping, most of them asleep at the end, fewer active contacts in the last solve
+    than without sleep (measured: at rest at step 1,378 in 1.4 s, 151 of 216 asleep and 37 active
+    contacts at step 1,200; without sleep 1,404 steps in 4.1 s, 215 contacts at its end), and the
+    same deposit as without sleep: the packing fraction to 1 % (measured: 0.1429 both)."""
     res, frame, P = dense_scene("friction_sleep")
     assert_held_at_rest(frame, P)
     th = res.thermo()

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from lammps_runner import read_dump, run_lammps, write_sphere_data
+from test_decks import deck_text, read_deposition_log
 from test_integrate import (HMIN_DEFAULT, RHO_P, field_line, fmt, header, pair_lines, positions,
                             velocities)
 
@@ -31,7 +32,7 @@ def fix_line(sleep, extra=""):
 def outputs(every):
     return (f"dump d all custom {every} dump.txt id radius x y z vx vy vz f_int\n"
             "dump_modify d format float %.17g sort id\n"
-            "thermo_style custom step time dt f_int f_int[11] f_int[13]\n"
+            "thermo_style custom step time dt f_int f_int[10] f_int[11] f_int[13]\n"
             "thermo_modify format float %.17g\nthermo 1\n")
 
 
@@ -139,3 +140,25 @@ def test_restart_keeps_sleep(tmp_path):
     a, b = read_dump(tmp_path / "dump.txt")[-1], read_dump(tmp_path / "dump2.txt")[-1]
     assert a["timestep"] == b["timestep"] == 220
     np.testing.assert_allclose(positions(b), positions(a), rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.3], ids=["frictionless", "friction"])
+def test_paper_scene_deposits_as_without_sleep(friction, tmp_path):
+    """inputs/in.paper_epd with deposit contact, sleep 20 against sleep 0: every particle on the
+    same partner and every deposition time within 1e-3 relative (the accuracy the scene keeps
+    against xfrac ten times smaller; measured 5.7e-4 frictionless, 1.5e-4 with friction 0.3).
+    The CPU time with friction: 3.5 s against 6.6 s (16,564 steps against 16,692); frictionless
+    4.4 s against 4.9 s."""
+    logs = {}
+    for sleep in (0, 20):
+        wd = tmp_path / f"sleep{sleep}"
+        args = ("-var", "deposit", "contact", "-var", "friction", str(friction), "-var", "sleep",
+                str(sleep), "-var", "ndump", "0", "-var", "nthermo", "100000")
+        res = run_lammps(deck_text("paper_epd"), wd, args=args, timeout=240)
+        assert "Fix halt condition" in res.output
+        logs[sleep] = read_deposition_log(wd / "deposition.log")
+    ref, test = logs[0], logs[20]
+    assert set(ref) == set(test) and len(ref) == 100
+    assert all(test[k][6] == ref[k][6] for k in ref)
+    err = max(abs(test[k][0] / ref[k][0] - 1.0) for k in ref)
+    assert err <= 1e-3, err

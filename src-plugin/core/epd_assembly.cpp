@@ -167,6 +167,9 @@ void Integrator::find_near_pairs()
 // Atoms whose only neighbours within reach are deposited (frozen) atoms: nothing they do
 // changes the motion of another free atom over a step, so their approach to the deposit or the
 // electrode is integrated alone with sub-steps (epd_lone_approach.h), not by the global step.
+// (Not with deposit contact, even next to a sleeping deposit: a sub-stepped approach there ends
+// at the contact at rest for the rest of the step, which with friction shifted deposition times
+// of the paper scene by up to 2 %.)
 void Integrator::find_lone()
 {
   lone.assign(scene.nlocal, 0);

@@ -168,7 +168,7 @@ void Integrator::add_wall_contacts()
       c.n[w.dim] = c.na[w.dim] = w.side;
       c.closing = std::min(gap0, hmin) - gap0;
       c.touching = !freeze && !brownian && gap0 <= 1.5 * hmin;
-      c.lifted = c.touching && gap0 > hmin * (1.0 + 1e-9);    // a held gap is hmin to round-off
+      c.lifted = c.touching && !gap_held(gap0, hmin);
       c.if_held = freeze;
       c.restitution = (brownian && !freeze) ? 1.0 : 0.0;
       contacts.push_back(c);

@@ -107,6 +107,13 @@ struct StepHistory {
   }
 };
 
+// Whether a gap is held at hmin (to round-off) by its contact; a gap within touching (1.5 hmin)
+// but above this one is still closing (or opening).
+inline bool gap_held(double gap, double hmin)
+{
+  return gap <= hmin * (1.0 + 1e-9);
+}
+
 // A deposition event: when, which atom, where its centre is, what it touched (an atom ID, or
 // -1 - face for an electrode face).
 struct DepositionEvent {
