@@ -209,7 +209,7 @@ struct IntegrateSettings {
   double friction = 0.0;         // Coulomb friction coefficient of the contacts (deposit contact)
   // Deposit contact: a deposited atom at rest (slower than rest_speed(), epd_physics.h)
   // and undisturbed for this many steps in a row sleeps: it is fixed, out of the solve and of
-  // the step control, until an awake atom moving faster than that comes within reach of it.
+  // the step control, until an awake atom moving faster than that disturbs it (epd_sleep.cpp).
   // 0: never.
   int sleep_steps = 0;
   // The same bits on any number of ranks: exact global sums in the solve (epd_exact_sum.h) and

@@ -1,18 +1,16 @@
 // Sleeping deposits of epd::Integrator (deposit contact with sleep N): a deposited atom that has
 // rested N steps in a row, touching the deposit (gap <= 1.5 hmin) or held on an electrode (gap
-// hmin), undisturbed,
-// is fixed (frozen, its velocity zero) and leaves the solve and the step control; an awake atom
-// that holds a contact with it holds a contact with a fixed partner, and one whose only
-// neighbours within reach sleep approaches them with sub-steps of its own (as it would approach a
-// frozen deposit). A sleeping atom wakes, and rests again before it sleeps, as soon as an awake
-// atom faster than the rest speed disturbs it: one within reach of an interaction (a deposited
-// atom slides under the lubrication of an approaching one), or with friction, for an atom that
-// touches another particle, only one that touches it (its sticking pair contacts, loaded with the
-// adhesion, hold it against the lubrication). It then moves with the atom that woke it in the
-// same solve. What a sleeping atom neglects is the creep of a deposit
-// below the rest speed (1e-3 of the field-driven speed) under loads it already carries. Without
-// it, the solve of a restructuring deposit covers every deposited atom and its contacts and the
-// step follows the gaps inside it.
+// hmin), undisturbed, is fixed (frozen, its velocity zero) and leaves the solve and the step
+// control; an awake atom that meets it holds a contact with a fixed partner. A sleeping atom
+// wakes, and rests again before it sleeps, as soon as an awake atom faster than the rest speed
+// disturbs it: one within reach of an interaction (a deposited atom slides under the lubrication
+// of an approaching one), or with friction, for an atom that touches another particle, only one
+// that touches it (its sticking pair contacts, loaded with the adhesion, hold it against the
+// lubrication). It then moves with the atom that woke it in the same solve. What a sleeping atom
+// neglects is the creep of a deposit below the rest speed (1e-3 of the field-driven speed) under
+// loads it already carries. Without it, the solve of a restructuring deposit covers every
+// deposited atom and its contacts and the step follows the gaps inside it. (An approach to a
+// sleeping deposit takes the global step: see find_lone().)
 
 #include "epd_integrate.h"
 
