@@ -223,8 +223,9 @@ def test_opened_electrode_contact_starts_as_candidate(zeta, tmp_path):
     the field (zeta > 0) it stays open: one solve per step (f_int[9] = 1, where pulling it back
     to hmin and releasing it would take two) and the doublet lifts off together. Pressed on
     (zeta < 0) it closes under the electrode lubrication until a step would take it below
-    hmin: that step's second sweep holds it at hmin, and from then on it starts held (one
-    sweep per step while nothing else changes)."""
+    hmin: that step's predictor holds it at hmin in its second sweep, its corrector starts from
+    that active set (one sweep, f_int[9]), and from then on it starts held (one sweep per step
+    while nothing else changes)."""
     R = np.array([3e-6, 5e-6])
     link = R.sum() + HMIN
     up = math.radians(60.0)
@@ -248,7 +249,9 @@ def test_opened_electrode_contact_starts_as_candidate(zeta, tmp_path):
         caught = int(np.argmax(gaps <= HMIN * (1 + 1e-9)))
         assert caught > 0, gaps / HMIN
         assert np.all(np.diff(np.r_[1.2 * HMIN, gaps[:caught + 1]]) < 0.0), gaps / HMIN
-        assert np.all(sweeps[:caught] == 1) and sweeps[caught] == 2, sweeps
+        # (the predictor pass of the catching step holds it in its second sweep; the corrector
+        # starts from the predictor's active set and takes one)
+        assert np.all(sweeps[:caught + 1] == 1), sweeps
         np.testing.assert_allclose(gaps[caught:], HMIN, rtol=1e-9)
         assert np.all(sweeps[caught + 1:] == 1), sweeps
         assert velocities(frames[-1])[0, 0] == pytest.approx(0.0, abs=1e-9 * 6.9e-8)

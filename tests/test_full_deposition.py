@@ -168,14 +168,14 @@ def test_dense_scene_freeze(dense_scene):
 
 
 def test_dense_scene_contact_rests_denser(dense_scene):
-    """Deposit contact: full deposition and rest (measured: all 216 deposited by step 6,250,
-    t = 1,217 s, all at rest at step 11,248, t = 3.6e3 s, 54 s CPU), where the deposit is one
-    network of ~640 held contacts that restructures under the field (the direct solve; MINRES
-    took 17x the CPU time to deposit it). Every particle held, none overlapping, at rest, and
-    the deposit denser than with freeze. Before a touching electrode contact whose gap had
-    opened started a step as a candidate, the rest phase was never reached (none of the 216 at
-    rest at t = 5,460 s, 28,400 steps): such a contact (12 of them in the deposit at t = 1.1e3 s)
-    was pulled back to hmin and released again in every step."""
+    """Deposit contact: full deposition and rest (measured: all 216 deposited by step 6,400,
+    t = 1,207 s, all at rest at step 10,684, t = 2.2e3 s, 44 s CPU; solids fraction 0.32), where
+    the deposit is one network of ~640 held contacts that restructures under the field (the
+    direct solve; MINRES took 17x the CPU time to deposit it). Every particle held, none
+    overlapping, at rest, and the deposit denser than with freeze. Before a touching electrode
+    contact whose gap had opened started a step as a candidate, the rest phase was never
+    reached (none of the 216 at rest at t = 5,460 s, 28,400 steps): such a contact (12 of them
+    in the deposit at t = 1.1e3 s) was pulled back to hmin and released again in every step."""
     res, frame, P = dense_scene("contact")
     assert res.thermo()["f_integ[8]"][-1] >= 400, "too few contacts: not a contact network"
     assert_held_at_rest(frame, P)

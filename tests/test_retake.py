@@ -46,7 +46,7 @@ def resumed_paper_deck() -> str:
 
 def test_failed_contact_solve_is_retaken(workdir):
     # (500 steps: the first failing solve that a cycling active set no longer causes, see the
-    # contacts' `released`, comes at step 44,578)
+    # contacts' `released`, comes at step 44,690)
     res = run_lammps(resumed_paper_deck(), workdir, timeout=400,
                      args=("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
                            "-var", "nthermo", "1", "-var", "maxsteps", "500",
@@ -109,9 +109,10 @@ def test_direct_solve_needs_no_retake(workdir):
 def test_restart_after_retake_continues_exactly(workdir):
     """The steps after a retaken one are capped (the cap doubles per step, f_integ[6] = 7); the
     cap is state of the run that the restart file keeps. The retake case with `solver minres`,
-    stopped (fix halt) at the end of its first retaken step, write_restart, 10 more steps in the
-    same LAMMPS run; and a new run from that restart file for the same 10 steps: the same steps
-    (1e-9), the first one capped in both, and the same time."""
+    stopped (fix halt) at the end of the first step whose next step the cap limits (after its
+    first retaken step), write_restart, 10 more steps in the same LAMMPS run; and a new run from
+    that restart file for the same 10 steps: the same steps (1e-9), the first one capped in
+    both, and the same time."""
     n2 = 10
     args = ("-var", "deposit", "contact", "-var", "seed", "13", "-var", "ndump", "0",
             "-var", "nthermo", "1", "-var", "maxsteps", "500", "-var", "solver", "minres")
@@ -119,13 +120,13 @@ def test_restart_after_retake_continues_exactly(workdir):
     assert "run             ${maxsteps}" in deck
     unbroken = deck.replace(
         "run             ${maxsteps}",
-        "variable nretake equal f_integ[12]\n"
-        "fix retaken all halt 1 v_nretake > 0 error continue\n"
+        "variable capped equal f_integ[6]\n"
+        "fix retaken all halt 1 v_capped == 7 error continue\n"
         "run ${maxsteps}\nunfix retaken\nwrite_restart state.restart\n"
         f"run {n2}")
     full = run_lammps(unbroken, workdir / "unbroken", timeout=400, args=args)
     assert full.returncode == 0 and not full.error_lines, full.error_lines
-    assert full.thermo(0)["f_integ[12]"][-1] >= 1, "no retake: regenerate the fixture"
+    assert full.thermo(0)["f_integ[12]"].max() >= 1, "no retake: regenerate the fixture"
     continued = deck.replace(str(FIXTURE), str(workdir / "unbroken" / "state.restart"))
     continued = continued.replace("run             ${maxsteps}", f"run {n2}")
     split = run_lammps(continued, workdir / "continued", timeout=400, args=args)

@@ -104,12 +104,41 @@ bool Integrator::solve_step(double dt, bool may_retake)
     const int nall = nlocal + scene.nghost;
     for (int i = 0; i < nall; i++)
       for (int d = 0; d < 3; d++) xmid[i][d] = x[i][d] + half[i][d];
+    remember_active_set();
     assemble(xmid.rows(), true);
+    warm_start_active_set();
     if (brownian) add_brownian_forces();    // Fixman's midpoint: x_n's force, x*'s mobility
     advance_free(dt, true);
     if (solver.failed && solver.stop_on_failure) return false;
   }
   return true;
+}
+
+// The predictor's final active set, by contact (atom, partner, kind), for the corrector's warm
+// start. (Not with Brownian motion: its elastic contacts end the sweeps released, rebounding.)
+void Integrator::remember_active_set()
+{
+  predicted.clear();
+  if (settings.temperature > 0.0) return;
+  for (const Contact &c : contacts) predicted.push_back({c.i, c.j, c.kind, c.active});
+}
+
+// The corrector's contacts start from the predictor's active set if they are the same contacts
+// on every rank (the two copies of a pair contact must start alike); else from the touching ones.
+void Integrator::warm_start_active_set()
+{
+  double same = (settings.temperature > 0.0 || predicted.size() != contacts.size()) ? 0.0 : 1.0;
+  for (size_t k = 0; k < contacts.size() && same > 0.0; k++) {
+    const Contact &c = contacts[k];
+    const PredictedContact &p = predicted[k];
+    same = (p.i == c.i && p.j == c.j && p.kind == c.kind) ? 1.0 : 0.0;
+  }
+  host->min(&same, 1);
+  if (same == 0.0) return;
+  for (size_t k = 0; k < contacts.size(); k++) {
+    contacts[k].warm_start = true;
+    contacts[k].warm_active = predicted[k].active;
+  }
 }
 
 void Integrator::remember_step()

@@ -74,7 +74,8 @@ double Integrator::memory_usage() const
     bytes += (double) vec->bytes();
   bytes += (double) steps.capacity() * sizeof(ExponentialStep);
   bytes += (double) (couplings.capacity() + lubricated.capacity()) * sizeof(Coupling);
-  bytes += (double) contacts.capacity() * sizeof(Contact);
+  bytes += (double) contacts.capacity() * sizeof(Contact) +
+           (double) predicted.capacity() * sizeof(PredictedContact);
   bytes += (double) near.capacity() * sizeof(NearPair);
   bytes += (double) (capture_closing.capacity() + held_shift.capacity()) * sizeof(double);
   bytes += (double) (free_flag.capacity() + constrained.capacity() + held.capacity() +

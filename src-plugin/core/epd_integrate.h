@@ -151,8 +151,15 @@ class Integrator {
   std::vector<Coupling> lubricated;       // every lubricated pair of a free atom at the step's
                                           // start (any partner): the pairs of Brownian forces
   std::vector<Contact> contacts;          // contact constraints (held and candidates)
-  std::vector<double> held_shift;         // project_held_gaps: the moves of the projection
-  std::vector<FixedPartner> partners;     // advance_lone: the partners of one lone atom
+  // The predictor pass's contacts and whether each ended active (the corrector's warm start).
+  struct PredictedContact {
+    int i, j;
+    ContactKind kind;
+    bool active;
+  };
+  std::vector<PredictedContact> predicted;
+  std::vector<double> held_shift;        // project_held_gaps: the moves of the projection
+  std::vector<FixedPartner> partners;    // advance_lone: the partners of one lone atom
   StepSolver solver;
 
   // diagnostics
@@ -209,6 +216,8 @@ class Integrator {
   void brownian_forces(double dt);
   void add_brownian_forces();
   void project_held_gaps(double dt);
+  void remember_active_set();
+  void warm_start_active_set();
   void clamp_moves();
   void check_finite_step(double dt);
   // events (epd_events.cpp)

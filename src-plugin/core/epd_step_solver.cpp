@@ -131,7 +131,7 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
   precond_.assign((frictional ? 3 : 1) * ncontacts, 0.0);
   for (size_t k = 0; k < ncontacts; k++) {
     Contact &c = contacts[k];
-    c.active = c.touching && !c.lifted;
+    c.active = c.warm_start ? c.warm_active : (c.touching && !c.lifted);
     c.released = false;
     c.lambda = 0.0;
     c.rebound = 0.0;

@@ -94,6 +94,10 @@ struct Contact {
   // active (a contact at zero load whose multiplier's sign is round-off, as in a redundant
   // network of sticking contacts, would otherwise be released and closed in turn forever).
   bool released = false;
+  // The corrector pass starts its sweeps from the active set that the predictor pass of the same
+  // step ended with (warm_start; warm_active: active there) instead of the touching contacts:
+  // the contacts that the step closes are then held from the first sweep.
+  bool warm_start = false, warm_active = false;
   double n[3] = {0.0, 0.0, 0.0};     // constraint direction: unit normal from the partner to i
   double na[3] = {0.0, 0.0, 0.0};    // direction of the adhesion force's cancellation on i
   double closing = 0.0;       // normal displacement n.(dx_i - dx_j) that brings the gap to hmin (m)
