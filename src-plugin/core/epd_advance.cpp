@@ -46,6 +46,7 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
   }
   dt_taken = dt;
   retake_cap = retakes_last > 0 ? dt : 2.0 * retake_cap;
+  cap_from_drift = cap_from_drift && retakes_last == 0;
 
   advance_lone(dt, t_start, events);
   advance_groups(dt, t_start, events);
@@ -63,6 +64,7 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
   check_finite_step(dt);
   clamp_moves();
   host->forward(disp.flat(), 3);    // deposited partners move too with deposit contact
+  if (settings.adapt && !brownian && solver.nactive > 0.0) follow_held_drift(dt);
 
   locate_events(dt, t_start, events);
   if (settings.freeze) held_deposits(dt, t_start, events);
@@ -138,6 +140,38 @@ void Integrator::warm_start_active_set()
   for (size_t k = 0; k < contacts.size(); k++) {
     contacts[k].warm_start = true;
     contacts[k].warm_active = predicted[k].active;
+  }
+}
+
+// A held pair's gap is held along the line of centres predicted for the end of the step and errs
+// by about |turn error|^2 / (2r): it opens. The next step is bounded so that the largest opening
+// stays within a fifth of hmin (it grows like the step squared; at most tenfold per step), since a
+// contact opened beyond touching (1.5 hmin) is a capture again: a long step of a settling deposit
+// that opens some dozens of its contacts by a few nm is followed by steps of microseconds in
+// which their attraction drags the network apart.
+void Integrator::follow_held_drift(double dt)
+{
+  double **x = scene.x;
+  const double hmin = settings.deposit_gap, tolerance = 0.2 * hmin;
+  double drift = 0.0;
+  for (const Contact &c : contacts) {
+    if (!c.active || c.kind == ContactKind::Wall) continue;
+    // the gap's excess over its constraint along n: |end| - n . end
+    const int i = c.i, j = c.j;
+    double r = 0.0, along = 0.0;
+    for (int d = 0; d < 3; d++) {
+      const double end = x[i][d] - x[j][d] + disp[i][d] - disp[j][d];
+      r += end * end;
+      along += c.n[d] * end;
+    }
+    drift = std::max(drift, std::sqrt(r) - along);
+  }
+  host->max(&drift, 1);
+  if (!(drift > 0.01 * tolerance)) return;
+  const double next = dt * std::min(10.0, 0.9 * std::sqrt(tolerance / drift));
+  if (0.5 * next < retake_cap) {
+    retake_cap = 0.5 * next;
+    cap_from_drift = true;
   }
 }
 

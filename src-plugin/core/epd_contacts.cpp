@@ -129,6 +129,21 @@ void Integrator::add_pair_contact(const NearPair &p, double **x, double r, doubl
   // (both copies of a pair decide it on the same bits)
   c.touching = pair ? gap0 <= 1.5 * hmin && contact_holds(i, j, gap0) : p.touching;
   c.if_held = deposit;
+  if (!c.touching && !deposit && !brownian && settings.catch_captures && gap0 > hmin) {
+    const double speed = attraction_speed(i, j, gap0);
+    if (speed > 0.0) c.closing_time = (gap0 - hmin) / speed;
+  } else if (c.touching && !brownian && gap0 > hmin) {
+    // (the same on both copies: speeds of both atoms)
+    const double field_speed =
+        std::max(rest_speed(radius[i], field->params), rest_speed(radius[j], field->params)) /
+        kRestSpeedFraction;
+    const double *vi = scene.v[i], *vj = scene.v[j];
+    const double speed =
+        std::max({field_speed, std::sqrt(vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2]),
+                  std::sqrt(vj[0] * vj[0] + vj[1] * vj[1] + vj[2] * vj[2])});
+    c.settle = gap0 - hmin;
+    c.closing_time = speed > 0.0 ? c.settle / speed : HUGE_VAL;
+  }
   // the net attraction (negative: a double-layer repulsion that the contact must overcome)
   c.adhesion = -fnet * r;
   c.restitution = (brownian && !(c.adhesion > 0.0) && !c.if_held) ? 1.0 : 0.0;
@@ -176,19 +191,16 @@ void Integrator::add_wall_contacts()
   }
 }
 
-// Whether the pair (i, j), closing at `closing`, is captured by the van der Waals attraction:
-// two atoms that can hold a contact, whose closing speed under their attraction alone (against
-// the lubrication and the Stokes drag of the pair) is at least half of the closing speed.
-// Such an approach accelerates (the attraction grows like 1/h^2, the lubrication like 1/h).
-bool Integrator::capturing(int i, int j, double gap, double closing) const
+// The closing speed of the pair (i, j) at `gap` under its attraction alone, against the lubrication
+// and the Stokes drag of the pair; 0 where it does not attract (the attraction grows like 1/h^2,
+// the lubrication like 1/h: such an approach accelerates).
+double Integrator::attraction_speed(int i, int j, double gap) const
 {
-  if (!settings.catch_captures || !(closing > 0.0) || !laws->vdw_on ||
-      gap <= settings.deposit_gap || !contact_partner(i, j))
-    return false;
+  if (!laws->vdw_on || !contact_partner(i, j)) return 0.0;
   const TypePairLaws &law = laws->at(scene.type[i], scene.type[j]);
-  if (!law.attracts) return false;
+  if (!law.attracts) return 0.0;
   const double ri = scene.radius[i], rj = scene.radius[j];
-  if (!law.vdw.acts(ri, rj, gap)) return false;
+  if (!law.vdw.acts(ri, rj, gap)) return 0.0;
   const double mu = field->params.viscosity;
   const double gi = stokes_resistance(mu, ri), gj = stokes_resistance(mu, rj);
   double resist = gi * gj / (gi + gj);
@@ -197,7 +209,16 @@ bool Integrator::capturing(int i, int j, double gap, double closing) const
   double pull = law.vdw.attraction(ri, rj, gap);    // net of the double layer
   if (laws->dlayer_on && law.repels && law.dlayer.acts(ri, rj, gap))
     pull += law.dlayer.attraction(ri, rj, gap);
-  return pull / resist >= 0.5 * closing;
+  return std::max(0.0, pull / resist);
+}
+
+// Whether the pair (i, j), closing at `closing`, is captured by the van der Waals attraction:
+// two atoms that can hold a contact, whose closing speed under their attraction alone is at least
+// half of the closing speed.
+bool Integrator::capturing(int i, int j, double gap, double closing) const
+{
+  if (!settings.catch_captures || !(closing > 0.0) || gap <= settings.deposit_gap) return false;
+  return attraction_speed(i, j, gap) >= 0.5 * closing;
 }
 
 }    // namespace epd

@@ -34,7 +34,8 @@ enum LimitKind {
   LIMIT_STIFFNESS,
   LIMIT_SLIDE,
   LIMIT_BROWNIAN,
-  LIMIT_RETAKE    // growing back after a step retaken shorter
+  LIMIT_RETAKE,    // growing back after a step retaken shorter
+  LIMIT_DRIFT      // the drift of the held gaps in the last step
 };
 
 // Per-atom 3-vectors over local + ghost atoms, contiguous (forward-communicable as one array)
@@ -147,10 +148,17 @@ class Integrator {
   };
   std::vector<NearPair> near;
   std::vector<double> capture_closing;    // per near pair: closing speed of a capture, or 0
-  std::vector<Coupling> couplings;        // lubrication between two free atoms
-  std::vector<Coupling> lubricated;       // every lubricated pair of a free atom at the step's
-                                          // start (any partner): the pairs of Brownian forces
-  std::vector<Contact> contacts;          // contact constraints (held and candidates)
+  // step_limit: a capture's bound, kept until the other bounds are known (a capture that ends
+  // within a hundredth of the step they allow starts held, see Contact::closing_time)
+  struct PendingCapture {
+    double bound, capture_time;
+    tag_t who;
+  };
+  std::vector<PendingCapture> fast_captures;
+  std::vector<Coupling> couplings;     // lubrication between two free atoms
+  std::vector<Coupling> lubricated;    // every lubricated pair of a free atom at the step's
+                                       // start (any partner): the pairs of Brownian forces
+  std::vector<Contact> contacts;       // contact constraints (held and candidates)
   // The predictor pass's contacts and whether each ended active (the corrector's warm start).
   struct PredictedContact {
     int i, j;
@@ -170,9 +178,12 @@ class Integrator {
   int limit_kind = LIMIT_NONE;
   double last_clamped = 0.0;
   double substeps_last = 0.0;
-  int retakes_last = 0;            // times the last step was retaken shorter
-  double dt_taken = 0.0;           // the last step as taken
-  double retake_cap = HUGE_VAL;    // bound on the next step after a retake (doubles per step)
+  int retakes_last = 0;     // times the last step was retaken shorter
+  double dt_taken = 0.0;    // the last step as taken
+  // Half the bound on the next step: after a retake (doubles per step), or from the drift of the
+  // held gaps (follow_held_drift); cap_from_drift: set by the drift (for the output only).
+  double retake_cap = HUGE_VAL;
+  bool cap_from_drift = false;
 
   bool resistance_varies() const;
   bool periodic() const
@@ -198,6 +209,7 @@ class Integrator {
   bool contact_partner(int i, int j) const;
   bool contact_holds(int i, int j, double gap) const;
   bool capturing(int i, int j, double gap, double closing) const;
+  double attraction_speed(int i, int j, double gap) const;
   // fpair (F_i = fpair del) of the van der Waals and/or double-layer force of a pair.
   // A switched-off force costs no call and no lookup.
   double surface_fpair(int i, int j, double gap, double r, bool with_vdw, bool with_dl) const
@@ -216,6 +228,7 @@ class Integrator {
   void brownian_forces(double dt);
   void add_brownian_forces();
   void project_held_gaps(double dt);
+  void follow_held_drift(double dt);
   void remember_active_set();
   void warm_start_active_set();
   void clamp_moves();

@@ -10,7 +10,19 @@ namespace epd {
 
 double Integrator::choose_step(bool at_run_start)
 {
-  const double local = step_limit(at_run_start);
+  double local = step_limit(at_run_start);
+  // A capture that its attraction completes within a hundredth of the step the other bounds
+  // allow (on every rank) starts held (Contact::closing_time); the others bound the step.
+  double others = local;
+  host->min(&others, 1);
+  const double step_others = std::min(settings.dtmax, std::max(settings.dtmin, others));
+  for (const PendingCapture &c : fast_captures)
+    if (!(100.0 * c.capture_time <= step_others) && c.bound < local) {
+      local = c.bound;
+      limit_tag = c.who;
+      limit_kind = LIMIT_PAIR;
+    }
+  fast_captures.clear();
   double global = local;
   host->min(&global, 1);
   // Which atom and which constraint set the step (lowest id among ties), for the output.
@@ -77,7 +89,10 @@ void Integrator::follow_captures()
   };
   if (any > 0.0) {
     for (int i = 0; i < nlocal; i++) {
-      if (!is_free(status[i]) || !pulled(i)) continue;
+      // An atom resting on the deposit is not carried off freely by a capture's pull either:
+      // its contacts hold it (the pull through its own drag alone, some v_inf, would hold the
+      // step of a settled deposit at xfrac R / v_inf).
+      if (!is_free(status[i]) || !pulled(i) || on_deposit[i]) continue;
       double dv[3];
       steps[i].terminal(fcapture[i], dv);
       for (int d = 0; d < 3; d++) {
@@ -118,7 +133,8 @@ double Integrator::step_limit(bool at_run_start)
   };
 
   follow_captures();
-  if (retake_cap < HUGE_VAL) consider(2.0 * retake_cap, 0, LIMIT_RETAKE);
+  if (retake_cap < HUGE_VAL)
+    consider(2.0 * retake_cap, 0, cap_from_drift ? LIMIT_DRIFT : LIMIT_RETAKE);
   double **v = vbound.rows();    // from here on the bounds follow vbound
   const double skin = scene.skin;
   for (int i = 0; i < scene.nlocal; i++) {
@@ -181,8 +197,11 @@ double Integrator::step_limit(bool at_run_start)
     const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
     if (capture_closing[k] > 0.0) {
       // A capture accelerates to contact: the step need only not outrun its present closing
-      // rate; the contact constraint catches the pair at hmin within the step.
-      consider((g.gap - hmin) / capture_closing[k], tag[i], LIMIT_PAIR);
+      // rate; the contact constraint catches the pair at hmin within the step. One that ends
+      // within a hundredth of the step the rest allows starts held instead (choose_step).
+      const double speed = attraction_speed(i, j, g.gap);
+      fast_captures.push_back({(g.gap - hmin) / capture_closing[k],
+                               speed > 0.0 ? (g.gap - hmin) / speed : HUGE_VAL, tag[i]});
       continue;
     }
     if (g.r == 0.0) continue;
@@ -207,7 +226,7 @@ double Integrator::step_limit(bool at_run_start)
                             hmin, closing),
              tag[i], LIMIT_PAIR);
   }
-  return limit;
+  return limit;    // (the captures of fast_captures are weighed in choose_step)
 }
 
 }    // namespace epd

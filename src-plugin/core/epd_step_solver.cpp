@@ -131,7 +131,11 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
   precond_.assign((frictional ? 3 : 1) * ncontacts, 0.0);
   for (size_t k = 0; k < ncontacts; k++) {
     Contact &c = contacts[k];
-    c.active = c.warm_start ? c.warm_active : (c.touching && !c.lifted);
+    // (a capture that ends within a hundredth of the step: one closing from a few nm, not one
+    // whose approach the step resolves)
+    c.active = c.warm_start
+                   ? c.warm_active
+                   : ((c.touching && !c.lifted) || (!c.touching && c.closing_time <= 0.01 * dt));
     c.released = false;
     c.lambda = 0.0;
     c.rebound = 0.0;
@@ -219,7 +223,9 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
       }
     }
     for (int k : held_) {
-      b_.l[k] = -(contacts[k].closing / dt + contacts[k].partner_vn);
+      const Contact &c = contacts[k];
+      const double unsettled = c.settle * std::max(0.0, 1.0 - dt / c.closing_time);
+      b_.l[k] = -((c.closing + unsettled) / dt + c.partner_vn);
       x_.l[k] = contacts[k].lambda;
     }
     for (size_t r = held_.size(); r < active_.size(); r++) {    // sticking: T v = T v_partner
@@ -271,20 +277,22 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
     if (counts[0] == 0.0) break;
     to_ghosts(host, disp_.data(), 3);
 
-    // Active set: release contacts pulled harder than their adhesion, hold those the step
-    // would close below hmin.
-    double changes = 0.0;
+    // Active set: hold the contacts that the step would close below hmin; only when it closes
+    // none, release those pulled harder than their adhesion, and of these the ones that the
+    // step closed (not touching at its start) first, alone. The multipliers of a sweep that
+    // leaves a closing contact out (its attraction, as strong as the adhesion of the network's
+    // contacts, an explicit force on it) or holds a capture that the network cannot follow within
+    // the step (which drags it at the capture's speed, thousands of v_inf in a step of
+    // microseconds) say nothing about the others: released at once, the contacts of a whole
+    // deposit let go and it flies apart.
+    auto pulled_off = [&](const Contact &c) {
+      return may_release && !c.released && c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30;
+    };
+    double counts_of[3] = {0.0, 0.0, 0.0};    // closed, pulled off, of these not touching
     for (size_t k = 0; k < contacts.size(); k++) {
       Contact &c = contacts[k];
       if (c.active) {
-        if (may_release && !c.released && c.lambda < -c.adhesion * (1.0 + 1e-9) - 1e-30) {
-          c.active = false;
-          c.released = true;
-          c.lambda = 0.0;
-          c.slipping = false;
-          c.tangential[0] = c.tangential[1] = 0.0;
-          changes += 1.0;
-        }
+        if (pulled_off(c)) counts_of[1] += 1.0, counts_of[2] += c.touching ? 0.0 : 1.0;
         continue;
       }
       if (c.rebound != 0.0 || (c.if_held && !constrained[c.i])) continue;
@@ -295,12 +303,26 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
         closing -= c.n[0] * dj[0] + c.n[1] * dj[1] + c.n[2] * dj[2];
       }
       const double allowed = c.closing + dt * c.partner_vn;
-      if (closing < allowed - 1e-12 * std::fabs(allowed)) {
+      // (a slack of round-off: a gap closed within it ends below hmin by as much)
+      if (closing < allowed - 1e-14 * std::fabs(allowed)) {
         c.active = true;
-        changes += 1.0;
+        counts_of[0] += 1.0;
       }
     }
-    host.sum(&changes, 1);
+    host.sum(counts_of, 3);
+    double changes = counts_of[0];
+    if (changes == 0.0 && counts_of[1] > 0.0) {
+      const bool closed_first = counts_of[2] > 0.0;
+      changes = closed_first ? counts_of[2] : counts_of[1];
+      for (Contact &c : contacts) {
+        if (!c.active || !pulled_off(c) || (closed_first && c.touching)) continue;
+        c.active = false;
+        c.released = true;
+        c.lambda = 0.0;
+        c.slipping = false;
+        c.tangential[0] = c.tangential[1] = 0.0;
+      }
+    }
     if (changes != 0.0) continue;
     // The normal active set holds: then the stick-slip states (a sweep cap, then kept).
     if (frictional && friction_sweeps < max_friction_sweeps && update_friction(host, dt)) {

@@ -89,6 +89,16 @@ struct Contact {
   // the step closes it), not pulled back to hmin to be released again in every step.
   bool lifted = false;
   bool if_held = false;    // becomes active only for an atom held by another contact
+  // A candidate pair whose attraction alone closes its gap to hmin within closing_time (s) starts
+  // active in a step a hundred times as long: a capture inside a held cluster or a deposit, left
+  // to the sweeps, first drags the whole network at the capture's speed (hundreds of v_inf over
+  // the step), whose contacts then all close at once and contradict each other. A touching pair
+  // above hmin settles its gap `settle` (m) to hmin no faster than over closing_time, the time its
+  // atoms (or the field) take to move that far: a drift of the last step (gaps held along lines
+  // predicted for its end) demanded back within a step of microseconds would drag its network at
+  // thousands of v_inf, pulling its contacts apart beyond their adhesion.
+  double closing_time = HUGE_VAL;
+  double settle = 0.0;
   bool active = false;
   // Released once in this step's active-set loop: if the step then closes it again it stays
   // active (a contact at zero load whose multiplier's sign is round-off, as in a redundant

@@ -177,7 +177,7 @@ def scene_status(res: LmpRun, dep: dict) -> str:
             if "f_integ[6]" in th:
                 kinds = {1: "neighbour skin", 2: "electrode gap", 3: "pair gap or capture",
                          4: "stiffness", 5: "held pair turning", 6: "Brownian diffusion",
-                         7: "growing back after a retaken step"}
+                         7: "growing back after a retaken step", 8: "drift of the held gaps"}
                 kind = th["f_integ[6]"][tail].astype(int)
                 who = th["f_integ[5]"][tail].astype(int)
                 k_mode = int(np.bincount(kind).argmax())
