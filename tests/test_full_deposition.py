@@ -132,7 +132,9 @@ def dense_scene(tmp_path_factory):
             options = {"deposit": "freeze" if mode == "freeze" else "contact",
                        "friction": 0.3 if mode.startswith("friction") else 0.0,
                        "sleep": 20 if mode.endswith("sleep") else 0}
-            res = run("dense_2k", wd, nx=6, ny=6, nz=6, maxsteps=30000, nthermo=100, **options)
+            # (contact: every step's active contacts, see test_dense_scene_contact_rests_denser)
+            nthermo = 1 if mode == "contact" else 100
+            res = run("dense_2k", wd, nx=6, ny=6, nz=6, maxsteps=30000, nthermo=nthermo, **options)
             assert "Fix halt condition" in res.output    # f_integ[11] = 216
             frame, P = final_state(wd / "dump.dense_2k.final")
             side = 6 * DENSE_CELL
@@ -168,16 +170,26 @@ def test_dense_scene_freeze(dense_scene):
 
 
 def test_dense_scene_contact_rests_denser(dense_scene):
-    """Deposit contact: full deposition and rest (measured: all 216 deposited by step 6,400,
-    t = 1,207 s, all at rest at step 10,684, t = 2.2e3 s, 44 s CPU; solids fraction 0.32), where
-    the deposit is one network of ~640 held contacts that restructures under the field (the
-    direct solve; MINRES took 17x the CPU time to deposit it). Every particle held, none
-    overlapping, at rest, and the deposit denser than with freeze. Before a touching electrode
-    contact whose gap had opened started a step as a candidate, the rest phase was never
-    reached (none of the 216 at rest at t = 5,460 s, 28,400 steps): such a contact (12 of them
-    in the deposit at t = 1.1e3 s) was pulled back to hmin and released again in every step."""
+    """Deposit contact: full deposition and rest (measured: all 216 deposited by step 4,000,
+    t = 1,304 s, all at rest at step 10,768, t = 3.1e3 s, 124 s CPU on a loaded machine; solids
+    fraction 0.336), where the deposit is one network of ~630 held contacts that restructures
+    under the field (the direct solve; MINRES took 17x the CPU time to deposit it). Every
+    particle held, none overlapping, at rest, and the deposit denser than with freeze; and it
+    never flies apart: no step loses a quarter of its active contacts (the previous release lost
+    up to 87 % of them in one step of microseconds, seven times, its atoms thrown up to 1.6 um at
+    up to 1e4 v_inf; this one loses at most 27 of ~600). Before a touching electrode contact whose
+    gap had opened started a step as a candidate, the rest phase was never reached (none of the
+    216 at rest at t = 5,460 s, 28,400 steps): such a contact (12 of them in the deposit at
+    t = 1.1e3 s) was pulled back to hmin and released again in every step."""
     res, frame, P = dense_scene("contact")
-    assert res.thermo()["f_integ[8]"][-1] >= 400, "too few contacts: not a contact network"
+    active = res.thermo()["f_integ[8]"]
+    assert active[-1] >= 400, "too few contacts: not a contact network"
+    before, after = active[:-1], active[1:]
+    lost = (before - after) / np.maximum(before, 1.0)
+    worst = int(np.argmax(np.where(before >= 100, lost, 0.0)))
+    assert lost[worst] < 0.25 or before[worst] < 100, (
+        f"the deposit flew apart: {before[worst]:.0f} -> {after[worst]:.0f} active contacts "
+        f"in one step (thermo row {worst + 1})")
     assert_held_at_rest(frame, P)
     _, f_freeze, P_freeze = dense_scene("freeze")
     assert dense_packing(frame, P) > dense_packing(f_freeze, P_freeze)
