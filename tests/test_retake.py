@@ -15,6 +15,14 @@ to round-off (an active set that still cycles is retaken as before).
 The fixture is the restart file that `inputs/in.paper_epd -var seed 13 -var deposit contact`
 writes at step 44,500 with `restart 500` added before its `run` (each restart write reneighbours
 and so changes the round-off of the run: the file is that run's).
+
+Since the active-set rules of the release that stopped deposits flying apart (a sweep that closes
+a contact releases none; the contacts a step closed are released first; fast captures start
+held; touching pairs settle at the pace of their atoms; the held gaps' drift bounds the step),
+no solve of this scene fails any more: seed 13 with `solver minres` runs to full deposition and
+rest in 24,101 steps and 33 s with no retake (it took 74-100 s before), and seeds 1-6 likewise.
+The three tests that need a failing solve are expected to fail (strict: they fail the suite the
+day the scene retakes again) until a new regression scene with a failing solve is found.
 """
 
 from __future__ import annotations
@@ -22,12 +30,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from lammps_runner import read_dump, run_lammps
 from test_decks import V_INF as PAPER_V_INF, deck_text
 
 FIXTURE = Path(__file__).resolve().parent / "data" / "paper_seed13_contact_step44500.restart"
 V_INF = abs(PAPER_V_INF)    # Eq 3 with the decks' parameters (m/s)
+NO_FAILING_SOLVE = pytest.mark.xfail(
+    strict=True, reason="the regression scene has no failing solve since the active-set rules "
+    "of the release that stopped deposits flying apart: a new scene is needed")
 
 
 def resumed_paper_deck() -> str:
@@ -44,6 +56,7 @@ def resumed_paper_deck() -> str:
     return "\n".join(lines) + "\n"
 
 
+@NO_FAILING_SOLVE
 def test_failed_contact_solve_is_retaken(workdir):
     # (500 steps: the first failing solve that a cycling active set no longer causes, see the
     # contacts' `released`, comes at step 44,690)
@@ -70,6 +83,7 @@ def test_failed_contact_solve_is_retaken(workdir):
     assert np.all(gap < 0.1 * frame["radius"]), (gap / frame["radius"]).max()
 
 
+@NO_FAILING_SOLVE
 def test_retaken_step_is_the_same_on_two_ranks(workdir):
     """With `reproducible yes` (newton off) the same scene retakes its first failing step on 1
     and on 2 ranks alike: the failure test reads global numbers only (the solve's residual and
@@ -106,6 +120,7 @@ def test_direct_solve_needs_no_retake(workdir):
     assert np.all(gap < 0.1 * frame["radius"]), (gap / frame["radius"]).max()
 
 
+@NO_FAILING_SOLVE
 def test_restart_after_retake_continues_exactly(workdir):
     """The steps after a retaken one are capped (the cap doubles per step, f_integ[6] = 7); the
     cap is state of the run that the restart file keeps. The retake case with `solver minres`,
