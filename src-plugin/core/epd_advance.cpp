@@ -30,10 +30,11 @@ void Integrator::advance(double dt, double t_start, std::uint64_t step,
   const int nlocal = scene.nlocal;
   const bool brownian = settings.temperature > 0.0;
 
-  // A contact solve fails on an active set whose constraints contradict each other (a cluster
-  // jammed by the step's large displacements: MINRES stalls, or the active set cycles). Its
-  // result is not a motion; the step is retaken 8 times shorter from the start-of-step system,
-  // where the displacements, and the contacts that they open and close, are smaller, up to
+  // A contact solve fails when the active set it ends with contradicts itself or cycles (a
+  // cluster jammed by the step's large displacements), or MINRES stops at its cap on a deposit's
+  // network. Its result is not a motion; the step is retaken 8 times shorter from the
+  // start-of-step system, where the displacements, and the contacts that they open and close, are
+  // smaller and the system better conditioned, up to
   // max_retakes times (a set that contradicts itself at any step, as redundant contacts with
   // unequal gaps, then takes the last step with the active set only growing: see StepSolver).
   // What the next steps may grow is capped (doubling per step), so that they do not fail too.

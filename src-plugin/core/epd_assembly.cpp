@@ -77,7 +77,8 @@ double Integrator::memory_usage() const
   bytes += (double) contacts.capacity() * sizeof(Contact) +
            (double) predicted.capacity() * sizeof(PredictedContact);
   bytes += (double) near.capacity() * sizeof(NearPair);
-  bytes += (double) (capture_closing.capacity() + held_shift.capacity()) * sizeof(double);
+  bytes += (double) capture_rates.capacity() * sizeof(CaptureRates);
+  bytes += (double) held_shift.capacity() * sizeof(double);
   bytes += (double) (free_flag.capacity() + constrained.capacity() + held.capacity() +
                      on_deposit.capacity() + lone.capacity());
   bytes += (double) (near_first.capacity() + near_count.capacity()) * sizeof(int);

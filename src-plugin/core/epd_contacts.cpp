@@ -134,13 +134,11 @@ void Integrator::add_pair_contact(const NearPair &p, double **x, double r, doubl
     if (speed > 0.0) c.closing_time = (gap0 - hmin) / speed;
   } else if (c.touching && !brownian && gap0 > hmin) {
     // (the same on both copies: speeds of both atoms)
-    const double field_speed =
-        std::max(rest_speed(radius[i], field->params), rest_speed(radius[j], field->params)) /
-        kRestSpeedFraction;
+    const double driven =
+        std::max(field_speed(radius[i], field->params), field_speed(radius[j], field->params));
     const double *vi = scene.v[i], *vj = scene.v[j];
-    const double speed =
-        std::max({field_speed, std::sqrt(vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2]),
-                  std::sqrt(vj[0] * vj[0] + vj[1] * vj[1] + vj[2] * vj[2])});
+    const double speed = std::max({driven, std::sqrt(vi[0] * vi[0] + vi[1] * vi[1] + vi[2] * vi[2]),
+                                   std::sqrt(vj[0] * vj[0] + vj[1] * vj[1] + vj[2] * vj[2])});
     c.settle = gap0 - hmin;
     c.closing_time = speed > 0.0 ? c.settle / speed : HUGE_VAL;
   }
@@ -214,11 +212,12 @@ double Integrator::attraction_speed(int i, int j, double gap) const
 
 // Whether the pair (i, j), closing at `closing`, is captured by the van der Waals attraction:
 // two atoms that can hold a contact, whose closing speed under their attraction alone is at least
-// half of the closing speed.
-bool Integrator::capturing(int i, int j, double gap, double closing) const
+// half of the closing speed. Returns that speed, 0 if not a capture.
+double Integrator::capture_speed(int i, int j, double gap, double closing) const
 {
-  if (!settings.catch_captures || !(closing > 0.0) || gap <= settings.deposit_gap) return false;
-  return attraction_speed(i, j, gap) >= 0.5 * closing;
+  if (!settings.catch_captures || !(closing > 0.0) || gap <= settings.deposit_gap) return 0.0;
+  const double speed = attraction_speed(i, j, gap);
+  return speed >= 0.5 * closing ? speed : 0.0;
 }
 
 }    // namespace epd

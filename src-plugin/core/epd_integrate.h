@@ -147,7 +147,12 @@ class Integrator {
     bool touching;    // a contact held at the start of the step (gap <= 1.5 hmin)
   };
   std::vector<NearPair> near;
-  std::vector<double> capture_closing;    // per near pair: closing speed of a capture, or 0
+  // Per near pair: a capture's closing speed and the closing speed of its attraction alone
+  // (m/s; 0 and 0: not a capture)
+  struct CaptureRates {
+    double closing = 0.0, attraction = 0.0;
+  };
+  std::vector<CaptureRates> capture_rates;
   // step_limit: a capture's bound, kept until the other bounds are known (a capture that ends
   // within a hundredth of the step they allow starts held, see Contact::closing_time)
   struct PendingCapture {
@@ -208,7 +213,7 @@ class Integrator {
   bool contact_lines(int i, int j, double **x, double del0[3], double del[3]);
   bool contact_partner(int i, int j) const;
   bool contact_holds(int i, int j, double gap) const;
-  bool capturing(int i, int j, double gap, double closing) const;
+  double capture_speed(int i, int j, double gap, double closing) const;
   double attraction_speed(int i, int j, double gap) const;
   // fpair (F_i = fpair del) of the van der Waals and/or double-layer force of a pair.
   // A switched-off force costs no call and no lookup.

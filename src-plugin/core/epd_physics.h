@@ -87,15 +87,20 @@ struct FieldParameters {
   double fluid_density = 0.0;             // kg/m^3
 };
 
-// An atom is at rest when slower than this fraction of its field-driven speed |mu_e(R) E|
-// (Eq 3/4): the criterion of the rest count (f_ID[11]) and of sleeping (fix epd/integrate).
-constexpr double kRestSpeedFraction = 1e-3;
-inline double rest_speed(double radius, const FieldParameters &p)
+// The field-driven speed |mu_e(R) E| of a free sphere (Eq 3/4).
+inline double field_speed(double radius, const FieldParameters &p)
 {
   const double e =
       std::sqrt(p.efield[0] * p.efield[0] + p.efield[1] * p.efield[1] + p.efield[2] * p.efield[2]);
-  return kRestSpeedFraction *
-         std::fabs(mobility(radius, p.rel_permittivity, p.zeta, p.viscosity, p.kappa)) * e;
+  return std::fabs(mobility(radius, p.rel_permittivity, p.zeta, p.viscosity, p.kappa)) * e;
+}
+
+// An atom is at rest when slower than this fraction of its field-driven speed: the criterion of
+// the rest count (f_ID[11]) and of sleeping (fix epd/integrate).
+constexpr double kRestSpeedFraction = 1e-3;
+inline double rest_speed(double radius, const FieldParameters &p)
+{
+  return kRestSpeedFraction * field_speed(radius, p);
 }
 
 struct FieldForces {

@@ -41,7 +41,7 @@ double Integrator::choose_step(bool at_run_start)
 // Terminal velocities (of the forces with held adhesion cancelled) anticipate a change of
 // speed. A capture under way ends within the step (the contact catches it): what follows is the
 // motion of the captured pair, so the capturing attraction is left out of them too. Sets
-// vterm, vbound (the velocities the bounds follow) and capture_closing.
+// vterm, vbound (the velocities the bounds follow) and capture_rates.
 void Integrator::follow_captures()
 {
   const int nlocal = scene.nlocal;
@@ -57,10 +57,10 @@ void Integrator::follow_captures()
     if (on_deposit[i])
       for (int d = 0; d < 3; d++) vterm[i][d] = v[i][d];
   host->forward(vterm.flat(), 3);
-  capture_closing.assign(near.size(), 0.0);
+  capture_rates.assign(near.size(), CaptureRates());
   for (int i = 0; i < nlocal; i++) fcapture[i][0] = fcapture[i][1] = fcapture[i][2] = 0.0;
   bool any_capture = false;
-  const bool captures = settings.catch_captures && laws->vdw_on;    // else capturing() is false
+  const bool captures = settings.catch_captures && laws->vdw_on;    // else no capture_speed()
   for (size_t k = 0; k < (captures ? near.size() : 0); k++) {
     const NearPair &p = near[k];
     if (p.touching || lone[p.i]) continue;
@@ -72,8 +72,9 @@ void Integrator::follow_captures()
       terminal += (vterm[p.i][d] - vterm[p.j][d]) * g.n[d];
     }
     const double closing = std::max({0.0, -now, -terminal});
-    if (!capturing(p.i, p.j, g.gap, closing)) continue;
-    capture_closing[k] = closing;
+    const double attraction = capture_speed(p.i, p.j, g.gap, closing);
+    if (!(attraction > 0.0)) continue;
+    capture_rates[k] = {closing, attraction};
     const double pull = -surface_fpair(p.i, p.j, g.gap, g.r, true, true) * g.r;    // net
     for (int d = 0; d < 3; d++) fcapture[p.i][d] -= pull * g.n[d];
     any_capture = true;
@@ -195,13 +196,13 @@ double Integrator::step_limit(bool at_run_start)
     const int i = p.i, j = p.j;
     if (lone[i]) continue;
     const PairGeometry g = pair_geometry(x[i], x[j], radius[i], radius[j]);
-    if (capture_closing[k] > 0.0) {
+    const CaptureRates &capture = capture_rates[k];
+    if (capture.closing > 0.0) {
       // A capture accelerates to contact: the step need only not outrun its present closing
       // rate; the contact constraint catches the pair at hmin within the step. One that ends
       // within a hundredth of the step the rest allows starts held instead (choose_step).
-      const double speed = attraction_speed(i, j, g.gap);
-      fast_captures.push_back({(g.gap - hmin) / capture_closing[k],
-                               speed > 0.0 ? (g.gap - hmin) / speed : HUGE_VAL, tag[i]});
+      fast_captures.push_back(
+          {(g.gap - hmin) / capture.closing, (g.gap - hmin) / capture.attraction, tag[i]});
       continue;
     }
     if (g.r == 0.0) continue;

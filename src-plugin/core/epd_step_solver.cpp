@@ -241,8 +241,13 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
     nsystem = nsys[0];
     nactive = nsys[1];
     if (nsystem > 0.0 && (method != LinearSolver::Direct || !direct(host))) minres(host);
-    // (residual and sweeps are global: every rank decides alike)
-    failed = failed || residual > fail_residual || !may_release;
+    // (residual and sweeps are global: every rank decides alike) A sweep whose active set the
+    // loop then changes may contradict itself (redundant contacts with unequal gaps, a sphere
+    // in a pocket that a pull lifts off one of them): its solve stalls wherever the iteration
+    // happens to stop, and only its multipliers are used, to release the pulled-off contacts.
+    // Only the solve of the active set that holds is judged (below), and a set still changing
+    // after max_sweeps.
+    failed = failed || !may_release;
     if (failed && stop_on_failure) return;
     for (int i : system_) solved_[i] = 1;
     for (int k : held_) contacts[k].lambda = x_.l[k];
@@ -341,6 +346,9 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
     host.sum(&rebounds, 1);
     if (rebounds == 0.0) break;
   }
+  // (a solve that met a tolerance looser than fail_residual, cg_tol, has not failed)
+  failed = failed || residual > std::max(fail_residual, tol);
+  if (failed && stop_on_failure) return;
   for (int i = 0; i < nlocal; i++) {
     if (!is_free[i]) continue;
     for (int d = 0; d < 3; d++) {
