@@ -117,6 +117,9 @@ def test_contradictory_sweep_is_not_a_failure(solver, extra, workdir):
     th = res.thermo()
     assert np.all(th["f_int[12]"] == 0), th["f_int[12]"]
     assert np.all(th["Dt"] == DTMAX) and np.array_equal(th["Time"], np.arange(7.0) * DTMAX)
+    # (what set the step: dtmax, kind 0 and no atom; the release before this one said 7 there,
+    # the doubling cap of a retake long above dtmax)
+    assert np.all(th["f_int[6]"] == 0) and np.all(th["f_int[5]"] == 0), th["f_int[6]"]
     # the three pairs held, the electrode released (in the predictor pass of the first step:
     # its corrector starts from that active set, one sweep)
     assert np.all(th["f_int[8]"][1:] == 3) and np.all(th["f_int[9]"][1:] == 1), th["f_int[8]"]

@@ -6,6 +6,7 @@
 #include "epd_checks.h"
 #include "epd_integrate.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -355,6 +356,19 @@ void Integrator::project_held_gaps(double dt)
     }
     host->sum(&moved, 1);
     if (moved == 0.0) break;
+    // The shift along a pair's line of centres takes no atom further into an electrode than its
+    // step or the electrode contact's floor does (a pair held at an angle to an electrode that
+    // the atom overlaps, or touches, would push it in).
+    for (const Contact &c : contacts) {
+      if (c.kind != ContactKind::Wall) continue;
+      double *s = &shift[3 * c.i];
+      const double *dx = disp[c.i];
+      const double step_n = c.n[0] * dx[0] + c.n[1] * dx[1] + c.n[2] * dx[2];
+      const double shifted_n = step_n + c.n[0] * s[0] + c.n[1] * s[1] + c.n[2] * s[2];
+      const double floor = std::min(c.closing, step_n);
+      if (shifted_n < floor)
+        for (int d = 0; d < 3; d++) s[d] += (floor - shifted_n) * c.n[d];
+    }
     for (int i = 0; i < nlocal; i++) {
       if (!free_flag[i]) continue;
       for (int d = 0; d < 3; d++) {

@@ -35,6 +35,7 @@ double Integrator::choose_step(bool at_run_start)
   host->max(&whoall[1], 1);
   limit_tag = (whoall[0] < HUGE_VAL) ? (tag_t) whoall[0] : 0;
   limit_kind = (int) whoall[1];
+  if (global >= settings.dtmax) limit_tag = 0, limit_kind = LIMIT_NONE;    // dtmax set it
   return std::min(settings.dtmax, std::max(settings.dtmin, global));
 }
 

@@ -168,9 +168,9 @@ class StepSolver {
   LinearSolver method = LinearSolver::Minres;
   // A solve fails when the active set still changes after max_sweeps, or when the solve of the
   // active set that holds ends above fail_residual and tol (its constraints contradict each
-  // other, as in a jammed cluster); a sweep whose set the loop changes is not judged. With stop_on_failure
-  // the solve then ends at once (its caller retakes the step shorter); otherwise the active set
-  // only grows from max_sweeps on (see advance()).
+  // other, as in a jammed cluster); a sweep whose set the loop changes is not judged. With
+  // stop_on_failure the solve then ends at once (its caller retakes the step shorter); otherwise
+  // the active set only grows from max_sweeps on (see advance()).
   double fail_residual = 1e-6;
   bool stop_on_failure = false;
   // Atom IDs (local + ghost) or null: a ghost partner that is a periodic image of a local atom

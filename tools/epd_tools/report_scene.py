@@ -175,7 +175,7 @@ def scene_status(res: LmpRun, dep: dict) -> str:
                      f"MINRES iterations (f_integ[2]) median {np.median(cg):.0f}, "
                      f"lubricated free pairs (f_integ[4]) {th['f_integ[4]'][-1]:.0f}")
             if "f_integ[6]" in th:
-                kinds = {1: "neighbour skin", 2: "electrode gap", 3: "pair gap or capture",
+                kinds = {0: "dtmax", 1: "neighbour skin", 2: "electrode gap", 3: "pair gap or capture",
                          4: "stiffness", 5: "held pair turning", 6: "Brownian diffusion",
                          7: "growing back after a retaken step", 8: "drift of the held gaps"}
                 kind = th["f_integ[6]"][tail].astype(int)
