@@ -300,7 +300,7 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
         if (pulled_off(c)) counts_of[1] += 1.0, counts_of[2] += c.touching ? 0.0 : 1.0;
         continue;
       }
-      if (c.rebound != 0.0 || (c.if_held && !constrained[c.i])) continue;
+      if (c.if_held && !constrained[c.i]) continue;
       const double *di = &disp_[3 * c.i];
       double closing = c.n[0] * di[0] + c.n[1] * di[1] + c.n[2] * di[2];
       if (c.kind == ContactKind::Pair) {
@@ -312,6 +312,9 @@ void StepSolver::advance(SolverHost &host, int nlocal, int nall, double dt,
       if (closing < allowed - 1e-14 * std::fabs(allowed)) {
         c.active = true;
         counts_of[0] += 1.0;
+        // A reflected contact that the step still closes (the contacts released since changed
+        // how its doubled impulse moves its atoms) is held at its floor instead, for this step.
+        if (c.rebound != 0.0) c.rebound = 0.0, c.restitution = 0.0;
       }
     }
     host.sum(counts_of, 3);
